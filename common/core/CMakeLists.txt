@@ -1,0 +1,1 @@
+deflash_library(core SOURCES src/point_cloud.cpp)

@@ -1,0 +1,67 @@
+#pragma once
+// The point cloud value type every deflash library exchanges.
+//
+// Units: positions are millimetres in the frame named by frame_id. Every point is finite: readers drop
+// NaN/Inf points (and count them) before a cloud is built, so no algorithm ever meets one.
+//
+// Organized clouds (laser-profile grids, structured-light images) keep their grid: grid_width x
+// grid_height cells, and grid_cell[i] is the row-major cell (row * grid_width + column) of points[i].
+// Missing cells (no return, dropped NaN) simply have no point. An unordered cloud has an empty grid.
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace deflash {
+
+struct Point3f {
+  float x = 0, y = 0, z = 0;
+};
+
+inline bool operator==(const Point3f& a, const Point3f& b) { return a.x == b.x && a.y == b.y && a.z == b.z; }
+
+// One float per point, e.g. a flash height in mm or a sensor intensity.
+struct PointAttribute {
+  std::string name;        // e.g. "height", "intensity"
+  std::string unit;        // e.g. "mm"; empty for unitless values
+  std::vector<float> values;
+};
+
+struct Grid {
+  std::uint32_t width = 0;             // cells per row (points per laser profile)
+  std::uint32_t height = 0;            // rows (profiles)
+  std::vector<std::uint32_t> cell;     // row-major cell index of each point, strictly increasing
+
+  bool empty() const { return width == 0 || height == 0; }
+  std::size_t cell_count() const { return std::size_t(width) * height; }
+};
+
+struct Bounds3f {
+  Point3f min, max;
+};
+
+struct PointCloud {
+  std::string frame_id;                 // e.g. "scan", "reference"
+  std::vector<Point3f> points;          // mm, in frame_id
+  std::vector<PointAttribute> attributes;
+  Grid grid;                            // empty unless organized
+
+  std::size_t size() const { return points.size(); }
+  bool empty() const { return points.empty(); }
+  bool organized() const { return !grid.empty(); }
+
+  const PointAttribute* find_attribute(const std::string& name) const;
+  PointAttribute* find_attribute(const std::string& name);
+};
+
+// Axis-aligned bounds of the points; throws Error for an empty cloud.
+Bounds3f bounds(const PointCloud& cloud);
+
+// Largest side of the axis-aligned bounds, mm; 0 for fewer than two distinct points.
+float max_extent(const Bounds3f& bounds);
+
+// Checks the invariants above (attribute sizes, grid indices in range and increasing, finite points) and
+// throws Error naming the first broken one. `what` names the cloud in the message (e.g. a file name).
+void validate(const PointCloud& cloud, const std::string& what);
+
+}  // namespace deflash

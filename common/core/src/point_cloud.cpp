@@ -1,0 +1,65 @@
+#include "deflash/core/point_cloud.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "deflash/core/error.hpp"
+
+namespace deflash {
+
+const PointAttribute* PointCloud::find_attribute(const std::string& name) const {
+  for (const auto& attribute : attributes)
+    if (attribute.name == name) return &attribute;
+  return nullptr;
+}
+
+PointAttribute* PointCloud::find_attribute(const std::string& name) {
+  for (auto& attribute : attributes)
+    if (attribute.name == name) return &attribute;
+  return nullptr;
+}
+
+Bounds3f bounds(const PointCloud& cloud) {
+  require(!cloud.empty(), "bounds of an empty point cloud");
+  Bounds3f b{cloud.points.front(), cloud.points.front()};
+  for (const auto& p : cloud.points) {
+    b.min = {std::min(b.min.x, p.x), std::min(b.min.y, p.y), std::min(b.min.z, p.z)};
+    b.max = {std::max(b.max.x, p.x), std::max(b.max.y, p.y), std::max(b.max.z, p.z)};
+  }
+  return b;
+}
+
+float max_extent(const Bounds3f& b) {
+  return std::max({b.max.x - b.min.x, b.max.y - b.min.y, b.max.z - b.min.z});
+}
+
+void validate(const PointCloud& cloud, const std::string& what) {
+  for (std::size_t i = 0; i < cloud.points.size(); ++i) {
+    const auto& p = cloud.points[i];
+    require(std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z),
+            what + ": point " + std::to_string(i) + " is not finite");
+  }
+  for (const auto& attribute : cloud.attributes) {
+    require(!attribute.name.empty(), what + ": an attribute has no name");
+    require(attribute.values.size() == cloud.points.size(),
+            what + ": attribute '" + attribute.name + "' has " + std::to_string(attribute.values.size()) +
+                " values for " + std::to_string(cloud.points.size()) + " points");
+  }
+  if (cloud.grid.empty()) {
+    require(cloud.grid.cell.empty(), what + ": grid cells given without grid dimensions");
+    return;
+  }
+  require(cloud.grid.cell.size() == cloud.points.size(),
+          what + ": grid has " + std::to_string(cloud.grid.cell.size()) + " cell indices for " +
+              std::to_string(cloud.points.size()) + " points");
+  for (std::size_t i = 0; i < cloud.grid.cell.size(); ++i) {
+    require(cloud.grid.cell[i] < cloud.grid.cell_count(),
+            what + ": grid cell " + std::to_string(cloud.grid.cell[i]) + " of point " + std::to_string(i) +
+                " is outside the " + std::to_string(cloud.grid.width) + "x" +
+                std::to_string(cloud.grid.height) + " grid");
+    require(i == 0 || cloud.grid.cell[i] > cloud.grid.cell[i - 1],
+            what + ": grid cells are not strictly increasing at point " + std::to_string(i));
+  }
+}
+
+}  // namespace deflash

@@ -1,0 +1,1 @@
+deflash_library(synthetic SOURCES src/raster_scan.cpp PUBLIC_DEPENDS deflash::core)
