@@ -48,3 +48,16 @@ function(deflash_test name)
   gtest_discover_tests(${name} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} PROPERTIES ${properties} DISCOVERY_TIMEOUT 60)
 endfunction()
 include(GoogleTest)
+
+# DEFLASH_ONLY=io;codec limits the optional component folders (common/, tests/, tools/bench/) to those
+# named, so that one library can be built and tested while another is half-written. Empty: all of them.
+set(DEFLASH_ONLY "" CACHE STRING "Component folders to build (empty: all)")
+function(deflash_add_components)
+  foreach(dir ${ARGN})
+    if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+      if(NOT DEFLASH_ONLY OR dir IN_LIST DEFLASH_ONLY)
+        add_subdirectory(${dir})
+      endif()
+    endif()
+  endforeach()
+endfunction()

@@ -1,5 +1,1 @@
-foreach(dir bench demo)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
-    add_subdirectory(${dir})
-  endif()
-endforeach()
+deflash_add_components(bench demo)

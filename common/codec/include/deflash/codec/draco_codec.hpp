@@ -1,0 +1,86 @@
+#pragma once
+// Draco compression of point clouds for the bus.
+//
+// The position quantization is derived from a bound on the error, not chosen by hand: for a maximum
+// error bound e (mm) and the cloud's extent, the codec picks the fewest quantization bits for which every
+// decoded point lies within e (3D Euclidean distance) of its original. Float attributes get the same
+// treatment with a bound in their own unit.
+//
+// Two codings:
+//  - Sequential: keeps the point order (and with it the grid of an organized cloud); compresses raster
+//    scans best, because neighbours in the stream are neighbours on the part.
+//  - KdTree: for unordered clouds; the decoded points come back in another order (attributes stay with
+//    their points).
+//
+// Decoding never trusts the payload: the CRC is checked first, then Draco decodes, then the result is
+// checked against the header (point count, attributes, grid); any mismatch is an Error naming it.
+#include <cstddef>
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "deflash/core/point_cloud.hpp"
+
+namespace deflash::codec {
+
+enum class Encoding { Sequential, KdTree };
+
+inline constexpr double kDefaultMaxErrorMm = 0.005;
+
+struct EncodeOptions {
+  double max_error_mm = kDefaultMaxErrorMm;     // bound on |decoded - original| of every point, mm
+  // Bound per float attribute, in the attribute's unit; attributes not named get default_attribute_max_error.
+  std::map<std::string, double> attribute_max_error;
+  double default_attribute_max_error = kDefaultMaxErrorMm;
+  // Default: Sequential for organized clouds, KdTree for unordered ones.
+  std::optional<Encoding> encoding;
+  int speed = 7;                                 // Draco encoder/decoder speed, 0 (smallest) .. 10 (fastest)
+};
+
+struct EncodedAttribute {
+  std::string name;
+  std::string unit;
+  double max_error = 0;                          // in unit
+};
+
+// What travels beside the payload (it maps one to one onto deflash::bus::EncodedCloud in idl/cloud.idl).
+struct CloudHeader {
+  std::string frame_id;
+  std::uint32_t point_count = 0;
+  std::uint32_t grid_width = 0;                  // 0 for unordered clouds
+  std::uint32_t grid_height = 0;
+  Bounds3f bounds;                               // of the original positions, mm, in frame_id
+  Encoding encoding = Encoding::Sequential;
+  double max_error_mm = 0;                       // guaranteed bound on the decoded positions
+  int position_quantization_bits = 0;
+  std::vector<EncodedAttribute> attributes;
+  std::uint32_t payload_crc32 = 0;               // CRC-32 (zlib/MCAP polynomial) of the payload
+};
+
+struct EncodedCloud {
+  CloudHeader header;
+  std::vector<std::uint8_t> payload;             // Draco bitstream
+};
+
+// Throws Error when the cloud is empty or invalid, or when the bound cannot be met for its extent
+// (more than 30 quantization bits would be needed).
+EncodedCloud encode(const PointCloud& cloud, const EncodeOptions& options = {});
+
+// Decodes a payload received with its header, without copying it first (e.g. straight from a DDS loan).
+// Throws Error on a corrupted, truncated or inconsistent payload; never crashes.
+PointCloud decode(const CloudHeader& header, const std::uint8_t* payload, std::size_t payload_size);
+
+inline PointCloud decode(const EncodedCloud& encoded) {
+  return decode(encoded.header, encoded.payload.data(), encoded.payload.size());
+}
+
+// Quantization bits needed so that positions within an axis-aligned extent of extent_mm (the largest
+// side) decode within max_error_mm (3D distance). Throws Error if more than 30 bits would be needed.
+int quantization_bits_for(double extent_mm, double max_error_mm);
+
+// CRC-32 as zlib and MCAP compute it.
+std::uint32_t crc32(const std::uint8_t* data, std::size_t size);
+
+}  // namespace deflash::codec
