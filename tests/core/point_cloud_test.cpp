@@ -49,5 +49,22 @@ TEST(PointCloud, ValidateNamesTheBrokenInvariant) {
   EXPECT_THROW(validate(cloud, "c"), Error);
 }
 
+TEST(PointCloud, OrderedDeviationFindsTheWorstPoint) {
+  PointCloud expected = three_points();
+  PointCloud actual = expected;
+  actual.points[2].z += 0.004f;
+  actual.points[1].x -= 0.003f;
+  const PointDeviation d = ordered_deviation(expected, actual);
+  EXPECT_NEAR(d.max_mm, 0.004, 1e-6);
+  EXPECT_EQ(d.worst_index, 2u);
+  EXPECT_NEAR(d.rms_mm, std::sqrt((0.004 * 0.004 + 0.003 * 0.003) / 3), 1e-6);
+
+  actual.points.pop_back();
+  EXPECT_THROW(ordered_deviation(expected, actual), Error);
+  actual = expected;
+  actual.grid = {3, 1, {0, 1, 2}};
+  EXPECT_THROW(ordered_deviation(expected, actual), Error);
+}
+
 }  // namespace
 }  // namespace deflash

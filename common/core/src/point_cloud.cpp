@@ -62,4 +62,27 @@ void validate(const PointCloud& cloud, const std::string& what) {
   }
 }
 
+PointDeviation ordered_deviation(const PointCloud& expected, const PointCloud& actual) {
+  require(expected.size() == actual.size(), "clouds differ in size: " + std::to_string(expected.size()) +
+                                                " points expected, " + std::to_string(actual.size()) + " found");
+  require(expected.grid.width == actual.grid.width && expected.grid.height == actual.grid.height &&
+              expected.grid.cell == actual.grid.cell,
+          "clouds differ in their grid (organization)");
+  PointDeviation deviation;
+  double sum_squares = 0;
+  for (std::size_t i = 0; i < expected.size(); ++i) {
+    const Point3f& e = expected.points[i];
+    const Point3f& a = actual.points[i];
+    const double dx = double(a.x) - e.x, dy = double(a.y) - e.y, dz = double(a.z) - e.z;
+    const double squared = dx * dx + dy * dy + dz * dz;
+    sum_squares += squared;
+    if (squared > deviation.max_mm * deviation.max_mm) {
+      deviation.max_mm = std::sqrt(squared);
+      deviation.worst_index = i;
+    }
+  }
+  if (!expected.empty()) deviation.rms_mm = std::sqrt(sum_squares / double(expected.size()));
+  return deviation;
+}
+
 }  // namespace deflash

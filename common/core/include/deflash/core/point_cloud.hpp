@@ -64,4 +64,13 @@ float max_extent(const Bounds3f& bounds);
 // throws Error naming the first broken one. `what` names the cloud in the message (e.g. a file name).
 void validate(const PointCloud& cloud, const std::string& what);
 
+// How far the points of `actual` lie from those of `expected`, point by point in order (a cloud after a
+// lossy round trip against its original). Throws Error when the clouds differ in size or grid.
+struct PointDeviation {
+  double max_mm = 0;          // largest 3D distance
+  double rms_mm = 0;
+  std::size_t worst_index = 0;
+};
+PointDeviation ordered_deviation(const PointCloud& expected, const PointCloud& actual);
+
 }  // namespace deflash
