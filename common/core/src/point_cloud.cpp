@@ -34,31 +34,32 @@ float max_extent(const Bounds3f& b) {
 }
 
 void validate(const PointCloud& cloud, const std::string& what) {
+  // Checked first, worded only on failure: this runs on every cloud the readers and the codec touch.
   for (std::size_t i = 0; i < cloud.points.size(); ++i) {
     const auto& p = cloud.points[i];
-    require(std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z),
-            what + ": point " + std::to_string(i) + " is not finite");
+    if (!(std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)))
+      throw Error(what + ": point " + std::to_string(i) + " is not finite");
   }
   for (const auto& attribute : cloud.attributes) {
     require(!attribute.name.empty(), what + ": an attribute has no name");
-    require(attribute.values.size() == cloud.points.size(),
-            what + ": attribute '" + attribute.name + "' has " + std::to_string(attribute.values.size()) +
-                " values for " + std::to_string(cloud.points.size()) + " points");
+    if (attribute.values.size() != cloud.points.size())
+      throw Error(what + ": attribute '" + attribute.name + "' has " + std::to_string(attribute.values.size()) +
+                  " values for " + std::to_string(cloud.points.size()) + " points");
   }
-  if (cloud.grid.empty()) {
-    require(cloud.grid.cell.empty(), what + ": grid cells given without grid dimensions");
+  const Grid& grid = cloud.grid;
+  if (grid.empty()) {
+    if (!grid.cell.empty()) throw Error(what + ": grid cells given without grid dimensions");
     return;
   }
-  require(cloud.grid.cell.size() == cloud.points.size(),
-          what + ": grid has " + std::to_string(cloud.grid.cell.size()) + " cell indices for " +
-              std::to_string(cloud.points.size()) + " points");
-  for (std::size_t i = 0; i < cloud.grid.cell.size(); ++i) {
-    require(cloud.grid.cell[i] < cloud.grid.cell_count(),
-            what + ": grid cell " + std::to_string(cloud.grid.cell[i]) + " of point " + std::to_string(i) +
-                " is outside the " + std::to_string(cloud.grid.width) + "x" +
-                std::to_string(cloud.grid.height) + " grid");
-    require(i == 0 || cloud.grid.cell[i] > cloud.grid.cell[i - 1],
-            what + ": grid cells are not strictly increasing at point " + std::to_string(i));
+  if (grid.cell.size() != cloud.points.size())
+    throw Error(what + ": grid has " + std::to_string(grid.cell.size()) + " cell indices for " +
+                std::to_string(cloud.points.size()) + " points");
+  for (std::size_t i = 0; i < grid.cell.size(); ++i) {
+    if (grid.cell[i] >= grid.cell_count())
+      throw Error(what + ": grid cell " + std::to_string(grid.cell[i]) + " of point " + std::to_string(i) +
+                  " is outside the " + std::to_string(grid.width) + "x" + std::to_string(grid.height) + " grid");
+    if (i > 0 && grid.cell[i] <= grid.cell[i - 1])
+      throw Error(what + ": grid cells are not strictly increasing at point " + std::to_string(i));
   }
 }
 

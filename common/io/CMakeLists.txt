@@ -1,0 +1,7 @@
+# Point-cloud files: PLY and PCD readers and writers.
+# liblzf (Debian liblzf-dev) decodes and encodes PCD's binary_compressed data.
+find_package(liblzf REQUIRED)
+deflash_library(io
+  SOURCES src/point_cloud_io.cpp src/ply.cpp src/pcd.cpp src/file_access.cpp src/text.cpp
+  PUBLIC_DEPENDS deflash::core
+  PRIVATE_DEPENDS liblzf::liblzf)
