@@ -1,1 +1,2 @@
-deflash_add_components(bench demo)
+add_subdirectory(bench)
+deflash_add_components(cloud)

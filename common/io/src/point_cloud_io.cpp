@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cctype>
-#include <cmath>
 
 #include "cloud_assembly.hpp"
 #include "deflash/core/error.hpp"

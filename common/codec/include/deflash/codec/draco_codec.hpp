@@ -64,6 +64,9 @@ struct EncodedCloud {
   std::vector<std::uint8_t> payload;             // Draco bitstream
 };
 
+// Largest cloud encode() accepts and decode() allocates for, whatever a header claims.
+inline constexpr std::uint32_t kMaxPointCount = std::uint32_t{1} << 27;
+
 // Throws Error when the cloud is empty or invalid, or when the bound cannot be met for its extent
 // (more than 30 quantization bits would be needed).
 EncodedCloud encode(const PointCloud& cloud, const EncodeOptions& options = {});
@@ -78,7 +81,10 @@ inline PointCloud decode(const EncodedCloud& encoded) {
 
 // Quantization bits needed so that positions within an axis-aligned extent of extent_mm (the largest
 // side) decode within max_error_mm (3D distance). Throws Error if more than 30 bits would be needed.
-int quantization_bits_for(double extent_mm, double max_error_mm);
+// max_abs_coordinate_mm is the largest |coordinate| of the cloud: float32 loses resolution far from the origin,
+// and Draco's float arithmetic with it, so the same extent may need more bits there (or be impossible). encode()
+// measures the extent from its quantization origin, which lies up to 1/64 mm below the cloud's minimum.
+int quantization_bits_for(double extent_mm, double max_error_mm, double max_abs_coordinate_mm = 0);
 
 // CRC-32 as zlib and MCAP compute it.
 std::uint32_t crc32(const std::uint8_t* data, std::size_t size);
