@@ -1,0 +1,138 @@
+#include "deflash/dds/qos.hpp"
+
+#include <new>
+#include <utility>
+
+#include "deflash/dds/error.hpp"
+
+namespace deflash::dds {
+
+Qos::Qos() : qos_(dds_create_qos()) {
+  if (qos_ == nullptr) throw std::bad_alloc();
+}
+
+Qos::Qos(const Qos& other) : Qos() { check(dds_copy_qos(qos_, other.qos_), "copying a QoS"); }
+
+Qos& Qos::operator=(const Qos& other) {
+  if (this != &other) {
+    Qos copy(other);
+    std::swap(qos_, copy.qos_);
+  }
+  return *this;
+}
+
+Qos::Qos(Qos&& other) noexcept : qos_(std::exchange(other.qos_, nullptr)) {}
+
+Qos& Qos::operator=(Qos&& other) noexcept {
+  std::swap(qos_, other.qos_);
+  return *this;
+}
+
+Qos::~Qos() {
+  if (qos_ != nullptr) dds_delete_qos(qos_);
+}
+
+Qos& Qos::reliable(std::chrono::nanoseconds max_blocking_time) {
+  dds_qset_reliability(qos_, DDS_RELIABILITY_RELIABLE, to_dds_duration(max_blocking_time));
+  return *this;
+}
+
+Qos& Qos::best_effort() {
+  dds_qset_reliability(qos_, DDS_RELIABILITY_BEST_EFFORT, 0);
+  return *this;
+}
+
+Qos& Qos::volatile_durability() {
+  dds_qset_durability(qos_, DDS_DURABILITY_VOLATILE);
+  return *this;
+}
+
+Qos& Qos::transient_local() {
+  dds_qset_durability(qos_, DDS_DURABILITY_TRANSIENT_LOCAL);
+  return *this;
+}
+
+Qos& Qos::keep_last(std::int32_t depth) {
+  require(depth >= 1, "QoS keep-last depth must be at least 1, not " + std::to_string(depth));
+  dds_qset_history(qos_, DDS_HISTORY_KEEP_LAST, depth);
+  return *this;
+}
+
+Qos& Qos::keep_all() {
+  dds_qset_history(qos_, DDS_HISTORY_KEEP_ALL, 0);
+  return *this;
+}
+
+Qos& Qos::resource_limits(std::int32_t max_samples, std::int32_t max_instances, std::int32_t max_samples_per_instance) {
+  dds_qset_resource_limits(qos_, max_samples, max_instances, max_samples_per_instance);
+  return *this;
+}
+
+Qos& Qos::liveliness_automatic(std::chrono::nanoseconds lease) {
+  dds_qset_liveliness(qos_, DDS_LIVELINESS_AUTOMATIC, to_dds_duration(lease));
+  return *this;
+}
+
+Qos& Qos::autodispose_unregistered_instances(bool autodispose) {
+  dds_qset_writer_data_lifecycle(qos_, autodispose);
+  return *this;
+}
+
+Qos& Qos::entity_name(const std::string& name) {
+  dds_qset_entity_name(qos_, name.c_str());
+  return *this;
+}
+
+namespace qos {
+
+using std::chrono::milliseconds;
+using std::chrono::seconds;
+
+// docs/qos.md explains each choice; keep the two in step.
+
+Qos job_requests() {
+  Qos qos;
+  // Small samples: a write blocks only if readers stop acknowledging; 1 s then reports a stuck bus.
+  qos.reliable(seconds(1)).transient_local().keep_last(1);
+  // Deleting or restarting the MES writer must not cancel open jobs; only an explicit dispose does.
+  qos.autodispose_unregistered_instances(false);
+  return qos;
+}
+
+Qos job_status() {
+  Qos qos;
+  qos.reliable(seconds(1)).transient_local().keep_last(1);
+  // A stage instance that stops (or is replaced) leaves its last report visible rather than erasing it.
+  qos.autodispose_unregistered_instances(false);
+  return qos;
+}
+
+Qos point_clouds() {
+  Qos qos;
+  // Multi-megabyte samples: a write waits for acknowledgements once the writer's unacknowledged bytes reach
+  // the WhcHigh watermark; 5 s covers a 20 MB scan to a slow reader on a busy 100 Mb/s link.
+  qos.reliable(seconds(5)).volatile_durability();
+  // Keep-all, not keep-last: Cyclone 0.10 holds a keep-all writer to its watermarks, but let a keep-last
+  // writer run ahead of the reader, overflowing its socket buffer (drops, retransmits, several times
+  // slower; see docs/qos.md). A reader that stops taking holds at most 8 samples; its writer then blocks
+  // once its unacknowledged data reaches WhcHigh, and write() times out after the 5 s.
+  qos.keep_all().resource_limits(8, unlimited, unlimited);
+  return qos;
+}
+
+Qos telemetry() {
+  Qos qos;
+  qos.best_effort().volatile_durability().keep_last(1);
+  return qos;
+}
+
+Qos worker_presence(std::chrono::milliseconds lease) {
+  Qos qos;
+  qos.reliable(seconds(1)).transient_local().keep_last(1).liveliness_automatic(lease);
+  // A worker that stops gracefully (deletes its writer) leaves at once: its heartbeat instance is disposed.
+  qos.autodispose_unregistered_instances(true);
+  return qos;
+}
+
+}  // namespace qos
+}  // namespace deflash::dds
