@@ -8,12 +8,18 @@
 //
 // Two codings:
 //  - Sequential: keeps the point order (and with it the grid of an organized cloud); compresses raster
-//    scans best, because neighbours in the stream are neighbours on the part.
+//    scans best, because neighbours in the stream are neighbours on the part. The grid cells travel as
+//    run lengths in the stream's metadata (entry "deflash.grid_runs").
 //  - KdTree: for unordered clouds; the decoded points come back in another order (attributes stay with
-//    their points).
+//    their points). An organized cloud coded this way carries its cells as an attribute and comes back
+//    in its original order.
+// Float attributes are Draco generic attributes named by a "name" metadata entry.
 //
-// Decoding never trusts the payload: the CRC is checked first, then Draco decodes, then the result is
-// checked against the header (point count, attributes, grid); any mismatch is an Error naming it.
+// Decoding never trusts the payload: the CRC is checked first, then every structural field of the Draco
+// stream against what the header implies (before Draco reads it: Draco would allocate for any point count
+// and follow any flag), then Draco decodes, then the result is checked against the header (point count,
+// attributes, grid, positions inside the bounds widened by the error bound); any mismatch is an Error
+// naming it. The payload stays a plain Draco 1.5.5 bitstream that any Draco decoder reads.
 #include <cstddef>
 #include <cstdint>
 #include <map>
@@ -30,7 +36,8 @@ enum class Encoding { Sequential, KdTree };
 inline constexpr double kDefaultMaxErrorMm = 0.005;
 
 struct EncodeOptions {
-  double max_error_mm = kDefaultMaxErrorMm;     // bound on |decoded - original| of every point, mm
+  double max_error_mm = kDefaultMaxErrorMm;     // bound on |decoded - original| of every point, mm; the
+                                                 // header reports the bound achieved, which is <= this
   // Bound per float attribute, in the attribute's unit; attributes not named get default_attribute_max_error.
   std::map<std::string, double> attribute_max_error;
   double default_attribute_max_error = kDefaultMaxErrorMm;

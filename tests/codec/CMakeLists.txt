@@ -1,0 +1,10 @@
+# The codec tests compare with Draco's own decoder and exercise the private quantization planner directly.
+deflash_test(test_codec
+  SOURCES codec_test.cpp quantization_test.cpp error_bound_test.cpp
+  DEPENDS deflash::codec deflash::synthetic draco::draco)
+target_include_directories(test_codec PRIVATE ${PROJECT_SOURCE_DIR}/common/codec/src)
+
+deflash_test(test_codec_fuzz
+  SOURCES fuzz_test.cpp
+  DEPENDS deflash::codec deflash::synthetic
+  LABELS fuzz)
