@@ -130,43 +130,5 @@ TEST(PointCloudFile, DamagedFilesFailCleanly) {
   }
 }
 
-// Timing, not a test: run by hand with
-//   build-io/tests/io/test_io --gtest_also_run_disabled_tests --gtest_filter='*OneMillionPoints*'
-TEST(PointCloudFile, DISABLED_OneMillionPointsSpeed) {
-  ScratchDir dir;
-  PointCloud cloud;
-  std::mt19937 random(7);
-  std::uniform_real_distribution<float> coordinate(-500.0f, 500.0f);
-  PointAttribute intensity{"intensity", "", {}}, height{"height", "mm", {}};
-  for (int i = 0; i < 1000000; ++i) {
-    cloud.points.push_back({coordinate(random), coordinate(random), coordinate(random)});
-    intensity.values.push_back(coordinate(random));
-    height.values.push_back(coordinate(random));
-  }
-  cloud.attributes = {intensity, height};
-
-  auto time = [](const auto& work) {
-    const auto start = std::chrono::steady_clock::now();
-    work();
-    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-  };
-  auto measure = [&](const char* name, const std::filesystem::path& file, const auto& write) {
-    const double write_ms = time(write);
-    ReadResult read;
-    const double read_ms = time([&] { read = read_point_cloud(file); });
-    ASSERT_EQ(read.cloud.size(), cloud.size());
-    std::printf("%-26s write %7.1f ms   read %7.1f ms   %6.1f MB\n", name, write_ms, read_ms,
-                double(std::filesystem::file_size(file)) / 1e6);
-  };
-  measure("PLY binary little-endian", dir.file("a.ply"), [&] { write_ply(cloud, dir.file("a.ply")); });
-  measure("PLY binary big-endian", dir.file("b.ply"),
-          [&] { write_ply(cloud, dir.file("b.ply"), PlyFormat::BinaryBigEndian); });
-  measure("PLY ascii", dir.file("c.ply"), [&] { write_ply(cloud, dir.file("c.ply"), PlyFormat::Ascii); });
-  measure("PCD binary", dir.file("a.pcd"), [&] { write_pcd(cloud, dir.file("a.pcd")); });
-  measure("PCD binary_compressed", dir.file("b.pcd"),
-          [&] { write_pcd(cloud, dir.file("b.pcd"), PcdFormat::BinaryCompressed); });
-  measure("PCD ascii", dir.file("c.pcd"), [&] { write_pcd(cloud, dir.file("c.pcd"), PcdFormat::Ascii); });
-}
-
 }  // namespace
 }  // namespace deflash::io
