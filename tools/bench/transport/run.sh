@@ -2,7 +2,7 @@
 # Point-cloud transport throughput, ours (bench_transport) next to Cyclone's own ddsperf, with the same
 # shipped configuration (deploy/cyclonedds/loopback.xml: 127.0.0.1 only, no multicast) and sample size.
 #
-#   tools/bench/transport/run.sh [BUILD_DIR]      (default BUILD_DIR: <source>/build-dds)
+#   tools/bench/transport/run.sh [BUILD_DIR]      (default BUILD_DIR: <source>/build, as tools/build.sh makes it)
 #
 # Environment: ROUNDS (3) rounds, SAMPLES (2000) per bench_transport run, DURATION (10) seconds per ddsperf
 # run. Each round runs bench_transport twice, checking every payload by its CRC-32 (the contract's
@@ -14,7 +14,7 @@ set -euo pipefail
 
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 source_dir=$(cd "$here/../../.." && pwd)
-build_dir=${1:-$source_dir/build-dds}
+build_dir=${1:-$source_dir/build}
 bench=$build_dir/tools/bench/transport/bench_transport
 config=$source_dir/deploy/cyclonedds/loopback.xml
 rounds=${ROUNDS:-3}
