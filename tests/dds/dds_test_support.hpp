@@ -29,6 +29,22 @@ struct LoopbackParticipant {
   Participant participant;
 };
 
+// Two domains of this process that meet on the network as one (loopback_config_as): what they exchange
+// goes through UDP on 127.0.0.1, fragmented and reassembled, as between two processes.
+struct TwoProcesses {
+  TwoProcesses()
+      : network_domain(unique_domain_id()),
+        first_domain(unique_domain_id(), loopback_config_as(network_domain)),
+        second_domain(unique_domain_id(), loopback_config_as(network_domain)),
+        first(first_domain.id()),
+        second(second_domain.id()) {}
+  dds_domainid_t network_domain;
+  Domain first_domain;
+  Domain second_domain;
+  Participant first;
+  Participant second;
+};
+
 inline constexpr std::chrono::seconds kMatchTimeout{10};
 
 }  // namespace deflash::dds::test

@@ -39,23 +39,8 @@ TEST(Errors, WrongTopicTypeInOneParticipantNamesBothTypes) {
   EXPECT_EQ(error.code(), DDS_RETCODE_PRECONDITION_NOT_MET);
 }
 
-// Two domains that meet on the network, as two processes would.
-struct TwoProcesses {
-  TwoProcesses()
-      : network_domain(test::unique_domain_id()),
-        first_domain(test::unique_domain_id(), test::loopback_config_as(network_domain)),
-        second_domain(test::unique_domain_id(), test::loopback_config_as(network_domain)),
-        first(first_domain.id()),
-        second(second_domain.id()) {}
-  dds_domainid_t network_domain;
-  Domain first_domain;
-  Domain second_domain;
-  Participant first;
-  Participant second;
-};
-
 TEST(Errors, RemoteReaderOfAnotherTypeIsReportedWhenWaitingForReaders) {
-  TwoProcesses processes;
+  test::TwoProcesses processes;
   Topic<deflash_bus_JobRequest> writer_topic(processes.first, "deflash_shared_name");
   Topic<deflash_bus_JobStatus> reader_topic(processes.second, "deflash_shared_name");
   Writer<deflash_bus_JobRequest> writer(processes.first, writer_topic, qos::job_requests());
@@ -66,7 +51,7 @@ TEST(Errors, RemoteReaderOfAnotherTypeIsReportedWhenWaitingForReaders) {
 }
 
 TEST(Errors, IncompatibleQosIsReportedWhenWaitingForWriters) {
-  TwoProcesses processes;
+  test::TwoProcesses processes;
   Topic<deflash_bus_JobStatus> writer_topic(processes.first);
   Topic<deflash_bus_JobStatus> reader_topic(processes.second);
   Writer<deflash_bus_JobStatus> writer(processes.first, writer_topic, qos::telemetry());    // best-effort

@@ -69,11 +69,9 @@ TEST(Payload, BorrowPointsTheSequenceAtTheCallersBuffer) {
 // 127.0.0.1 with the shipped MaxMessageSize/FragmentSize, i.e. fragmented and reassembled, as between two
 // processes.
 TEST(Payload, BorrowedMultiMegabytePayloadsArriveIntactOverLoopbackUdp) {
-  const dds_domainid_t network_domain = test::unique_domain_id();
-  Domain writer_domain(test::unique_domain_id(), test::loopback_config_as(network_domain));
-  Domain reader_domain(test::unique_domain_id(), test::loopback_config_as(network_domain));
-  Participant writer_participant(writer_domain.id());
-  Participant reader_participant(reader_domain.id());
+  test::TwoProcesses processes;
+  const Participant& writer_participant = processes.first;
+  const Participant& reader_participant = processes.second;
   Topic<deflash_bus_PointCloudSample> writer_topic(writer_participant);
   Topic<deflash_bus_PointCloudSample> reader_topic(reader_participant);
   Writer<deflash_bus_PointCloudSample> writer(writer_participant, writer_topic, qos::point_clouds());
@@ -135,11 +133,9 @@ TEST(Payload, ReaderCreatedAfterTheWriteGetsNoCloud) {
 // unacknowledged data reaches the configured WhcHigh (4 MiB: two 2 MB clouds) and, after the
 // max_blocking_time (shortened here from 5 s), write() fails with a message saying why.
 TEST(Payload, ReaderThatStopsTakingMakesTheWriterTimeOut) {
-  const dds_domainid_t network_domain = test::unique_domain_id();
-  Domain writer_domain(test::unique_domain_id(), test::loopback_config_as(network_domain));
-  Domain reader_domain(test::unique_domain_id(), test::loopback_config_as(network_domain));
-  Participant writer_participant(writer_domain.id());
-  Participant reader_participant(reader_domain.id());
+  test::TwoProcesses processes;
+  const Participant& writer_participant = processes.first;
+  const Participant& reader_participant = processes.second;
   Topic<deflash_bus_PointCloudSample> writer_topic(writer_participant);
   Topic<deflash_bus_PointCloudSample> reader_topic(reader_participant);
   Qos impatient = qos::point_clouds();
