@@ -12,7 +12,6 @@
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
-#include <zlib.h>
 
 #include <CLI/CLI.hpp>
 #include <chrono>
@@ -27,6 +26,7 @@
 #include <string_view>
 #include <vector>
 
+#include "deflash/codec/draco_codec.hpp"
 #include "deflash/dds/dds.hpp"
 
 extern char** environ;
@@ -59,25 +59,13 @@ struct Payloads {
   std::vector<std::uint32_t> crc32;
 };
 
-std::uint32_t crc32_of(const std::uint8_t* data, std::size_t size) {
-  // zlib takes uInt lengths; feed it in chunks so any size works.
-  uLong crc = crc32(0L, Z_NULL, 0);
-  while (size > 0) {
-    const uInt chunk = static_cast<uInt>(std::min<std::size_t>(size, 1u << 30));
-    crc = crc32(crc, data, chunk);
-    data += chunk;
-    size -= chunk;
-  }
-  return static_cast<std::uint32_t>(crc);
-}
-
 Payloads make_payloads(std::uint32_t payload_bytes) {
   Payloads payloads;
   for (std::uint32_t i = 0; i < kDistinctPayloads; ++i) {
     std::mt19937_64 generator(1000 + i);
     std::vector<std::uint8_t> bytes(payload_bytes);
     for (std::size_t at = 0; at < bytes.size(); ++at) bytes[at] = static_cast<std::uint8_t>(generator() >> 56);
-    payloads.crc32.push_back(crc32_of(bytes.data(), bytes.size()));
+    payloads.crc32.push_back(deflash::codec::crc32(bytes.data(), bytes.size()));
     payloads.bytes.push_back(std::move(bytes));
   }
   return payloads;
@@ -162,7 +150,7 @@ int run_subscriber(const Options& options) {
       const std::uint32_t expected_crc = expected.crc32[sequence % kDistinctPayloads];
       const auto& expected_bytes = expected.bytes[sequence % kDistinctPayloads];
       const bool intact = payload.size() == options.payload_bytes && cloud.cloud.payload_crc32 == expected_crc &&
-                          (verify_crc ? crc32_of(payload.data(), payload.size()) == expected_crc
+                          (verify_crc ? deflash::codec::crc32(payload.data(), payload.size()) == expected_crc
                                       : std::memcmp(payload.data(), expected_bytes.data(), payload.size()) == 0);
       if (!intact) ++corrupt;
     }
