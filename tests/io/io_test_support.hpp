@@ -1,5 +1,5 @@
 #pragma once
-// Shared helpers for the point-cloud I/O tests: a scratch directory, hand-built file bytes and error checks.
+// Shared helpers for the point-cloud I/O tests: hand-built file bytes and error checks.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -19,45 +19,11 @@
 #include "deflash/core/error.hpp"
 #include "deflash/core/point_cloud.hpp"
 #include "deflash/io/point_cloud_io.hpp"
+#include "scratch_dir.hpp"
 
 namespace deflash::io::test {
 
-// A fresh directory under the system temp dir, removed with everything in it at the end of the test.
-class ScratchDir {
- public:
-  ScratchDir() {
-    static std::atomic<int> counter{0};
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    std::string test_name = info ? std::string(info->test_suite_name()) + "." + info->name() : "io";
-    // Parameterized tests are named "Prefix/Suite.Test/Param": one directory level, not three.
-    std::replace(test_name.begin(), test_name.end(), '/', '_');
-    path_ = std::filesystem::temp_directory_path() /
-            ("deflash_io_" + test_name + "_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
-    std::filesystem::remove_all(path_);
-    std::filesystem::create_directories(path_);
-  }
-  ~ScratchDir() {
-    std::error_code ignored;
-    std::filesystem::remove_all(path_, ignored);
-  }
-  ScratchDir(const ScratchDir&) = delete;
-  ScratchDir& operator=(const ScratchDir&) = delete;
-
-  const std::filesystem::path& path() const { return path_; }
-  std::filesystem::path file(const std::string& name) const { return path_ / name; }
-
-  // Names of everything in the directory: to prove no temporary file is left behind.
-  std::vector<std::string> entries() const {
-    std::vector<std::string> names;
-    for (const auto& entry : std::filesystem::directory_iterator(path_))
-      names.push_back(entry.path().filename().string());
-    std::sort(names.begin(), names.end());
-    return names;
-  }
-
- private:
-  std::filesystem::path path_;
-};
+using deflash::testing::ScratchDir;
 
 inline void write_bytes(const std::filesystem::path& path, std::string_view bytes) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);

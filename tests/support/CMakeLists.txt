@@ -1,5 +1,5 @@
 add_library(deflash_test_support STATIC process.cpp)
 add_library(deflash::test_support ALIAS deflash_test_support)
 target_include_directories(deflash_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(deflash_test_support PUBLIC deflash::core)
+target_link_libraries(deflash_test_support PUBLIC deflash::core GTest::gtest)
 deflash_warnings(deflash_test_support)

@@ -6,7 +6,6 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include <atomic>
 #include <fstream>
 #include <sstream>
 #include <thread>
@@ -61,18 +60,6 @@ std::string ChildProcess::log_text() const {
   std::stringstream text;
   text << in.rdbuf();
   return text.str();
-}
-
-TemporaryDirectory::TemporaryDirectory(const std::string& prefix) {
-  static std::atomic<int> counter{0};
-  path_ = std::filesystem::temp_directory_path() /
-          (prefix + "-" + std::to_string(getpid()) + "-" + std::to_string(counter++));
-  std::filesystem::create_directories(path_);
-}
-
-TemporaryDirectory::~TemporaryDirectory() {
-  std::error_code ignored;
-  std::filesystem::remove_all(path_, ignored);
 }
 
 }  // namespace deflash::testing

@@ -29,15 +29,4 @@ class ChildProcess {
   std::filesystem::path log_;
 };
 
-// A directory under the system temp dir, unique to this process, removed when destroyed.
-class TemporaryDirectory {
- public:
-  explicit TemporaryDirectory(const std::string& prefix);
-  ~TemporaryDirectory();
-  const std::filesystem::path& path() const { return path_; }
-
- private:
-  std::filesystem::path path_;
-};
-
 }  // namespace deflash::testing

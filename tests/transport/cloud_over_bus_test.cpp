@@ -9,12 +9,13 @@
 #include "deflash/io/point_cloud_io.hpp"
 #include "deflash/synthetic/raster_scan.hpp"
 #include "process.hpp"
+#include "scratch_dir.hpp"
 
 namespace deflash {
 namespace {
 
 using testing::ChildProcess;
-using testing::TemporaryDirectory;
+using testing::ScratchDir;
 
 std::string loopback_config() {
   const char* source = std::getenv("DEFLASH_SOURCE_DIR");
@@ -25,7 +26,7 @@ std::string loopback_config() {
 std::string private_domain() { return std::to_string(100 + getpid() % 100); }
 
 TEST(CloudOverTheBus, AMillionPointScanArrivesWithinTheErrorBound) {
-  TemporaryDirectory dir("deflash-transport");
+  ScratchDir dir;
   synthetic::RasterScanOptions options;
   options.points_per_profile = 1300;
   options.profiles = 800;
