@@ -26,10 +26,6 @@ namespace {
 static_assert(sizeof(Point3f) == 3 * sizeof(float) && std::is_standard_layout_v<Point3f>,
               "positions are copied to and from Draco as packed float triples");
 
-// Bounds of the bus types in idl/cloud.idl: a longer string would only fail later, when the sample is written.
-constexpr std::size_t kMaxFrameIdLength = 64;
-constexpr std::size_t kMaxNameLength = 64;
-constexpr std::size_t kMaxUnitLength = 32;
 constexpr char kGridCellName[] = "deflash.grid_cell";
 
 // Unique ids in the stream: positions, then the float attributes in header order, then the grid cells (kd-tree
@@ -67,51 +63,17 @@ detail::PayloadLayout expected_layout(const CloudHeader& header) {
 
 // ---- encoding -------------------------------------------------------------------------------------------------
 
-// The invariants deflash::validate checks and the bounds, in one pass over the points: an infinity ends up in the
-// bounds, a NaN fails its self-comparison. Only a cloud that fails goes through validate, for the message that
-// names the broken invariant.
-bool satisfies_invariants(const PointCloud& cloud, Bounds3f& b) {
-  bool ok = true;
-  b = {cloud.points.front(), cloud.points.front()};
-  for (const Point3f& p : cloud.points) {
-    ok &= (p.x == p.x) & (p.y == p.y) & (p.z == p.z);
-    b.min = {std::min(b.min.x, p.x), std::min(b.min.y, p.y), std::min(b.min.z, p.z)};
-    b.max = {std::max(b.max.x, p.x), std::max(b.max.y, p.y), std::max(b.max.z, p.z)};
-  }
-  ok &= std::isfinite(b.min.x) && std::isfinite(b.min.y) && std::isfinite(b.min.z) && std::isfinite(b.max.x) &&
-        std::isfinite(b.max.y) && std::isfinite(b.max.z);
-  for (const auto& attribute : cloud.attributes)
-    ok &= !attribute.name.empty() && attribute.values.size() == cloud.size();
-  const Grid& grid = cloud.grid;
-  if (grid.empty()) return ok && grid.cell.empty();
-  if (grid.cell.size() != cloud.size()) return false;
-  const std::uint64_t cells = grid.cell_count();
-  for (std::size_t i = 0; i < grid.cell.size(); ++i)
-    ok &= (grid.cell[i] < cells) & (i == 0 || grid.cell[i] > grid.cell[i - 1]);
-  return ok;
-}
-
 // Returns the bounds of the points.
 Bounds3f check_cloud(const PointCloud& cloud, const EncodeOptions& options) {
   require(!cloud.empty(), "encode: the point cloud is empty");
-  Bounds3f b;
-  if (!satisfies_invariants(cloud, b)) {
-    validate(cloud, "encode");
-    throw Error("encode: the point cloud is invalid");
-  }
+  validate(cloud, "encode");
+  const Bounds3f b = bounds(cloud);
   require(cloud.size() <= kMaxPointCount, "encode: " + std::to_string(cloud.size()) + " points exceed the limit of " +
                                               std::to_string(kMaxPointCount));
-  require(cloud.frame_id.size() <= kMaxFrameIdLength,
-          "encode: frame_id '" + cloud.frame_id + "' is longer than " + std::to_string(kMaxFrameIdLength));
   require(cloud.grid.cell_count() <= (std::uint64_t{1} << 32),
           "encode: the grid has more cells than 32-bit cell indices can address");
   std::set<std::string> names;
   for (const auto& attribute : cloud.attributes) {
-    require(attribute.name.size() <= kMaxNameLength, "encode: attribute name '" + attribute.name +
-                                                         "' is longer than " + std::to_string(kMaxNameLength));
-    require(attribute.unit.size() <= kMaxUnitLength, "encode: unit '" + attribute.unit + "' of attribute '" +
-                                                         attribute.name + "' is longer than " +
-                                                         std::to_string(kMaxUnitLength));
     require(names.insert(attribute.name).second, "encode: attribute '" + attribute.name + "' appears twice");
     for (std::size_t i = 0; i < attribute.values.size(); ++i)
       if (!std::isfinite(attribute.values[i]))  // not require(): its message would be built for every value
@@ -171,8 +133,7 @@ void check_header(const CloudHeader& header, const std::uint8_t* payload, std::s
           "header: bounds are not finite or not ordered");
   std::set<std::string> names;
   for (const auto& attribute : header.attributes) {
-    require(!attribute.name.empty() && attribute.name.size() <= kMaxNameLength,
-            "header: attribute name '" + attribute.name + "' is empty or too long");
+    require(!attribute.name.empty(), "header: an attribute has no name");
     require(names.insert(attribute.name).second, "header: attribute '" + attribute.name + "' appears twice");
     require(finite(attribute.max_error) && attribute.max_error > 0,
             "header: max_error of attribute '" + attribute.name + "' is not positive");
