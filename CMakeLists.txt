@@ -22,6 +22,12 @@ find_package(GTest REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(Threads REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(yaml-cpp REQUIRED)
+# nanoflann is header-only; Debian's 1.4.3 ships no CMake config.
+find_path(NANOFLANN_INCLUDE_DIR nanoflann.hpp REQUIRED)
 
 enable_testing()
 

@@ -1,0 +1,267 @@
+#include "deflash/geometry/geometry.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <queue>
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
+
+#include "deflash/core/error.hpp"
+#include "deflash/geometry/kd_tree.hpp"
+#include "deflash/geometry/parallel.hpp"
+
+namespace deflash::geometry {
+
+Point3f apply(const Transform& T, const Point3f& p) {
+  const Eigen::Vector3d q = T.topLeftCorner<3, 3>() * to_eigen(p) + T.topRightCorner<3, 1>();
+  return to_point(q);
+}
+
+std::vector<Point3f> apply(const Transform& T, const std::vector<Point3f>& points) {
+  std::vector<Point3f> out(points.size());
+  const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
+  const Eigen::Vector3d t = T.topRightCorner<3, 1>();
+  parallel_for(points.size(), [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) out[i] = to_point(Eigen::Vector3d(R * to_eigen(points[i]) + t));
+  });
+  return out;
+}
+
+std::vector<Point3f> rotate(const Transform& T, const std::vector<Point3f>& directions) {
+  std::vector<Point3f> out(directions.size());
+  const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
+  parallel_for(directions.size(), [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) out[i] = to_point(Eigen::Vector3d(R * to_eigen(directions[i])));
+  });
+  return out;
+}
+
+Transform inverse_rigid(const Transform& T) {
+  Transform inv = Transform::Identity();
+  const Eigen::Matrix3d Rt = T.topLeftCorner<3, 3>().transpose();
+  inv.topLeftCorner<3, 3>() = Rt;
+  inv.topRightCorner<3, 1>() = -Rt * T.topRightCorner<3, 1>();
+  return inv;
+}
+
+double rotation_difference_deg(const Transform& a, const Transform& b) {
+  const Eigen::Matrix3d R = a.topLeftCorner<3, 3>().transpose() * b.topLeftCorner<3, 3>();
+  const double c = std::clamp((R.trace() - 1.0) / 2.0, -1.0, 1.0);
+  // acos loses precision near 0; the sine from the skew part keeps small angles exact.
+  const Eigen::Vector3d s(R(2, 1) - R(1, 2), R(0, 2) - R(2, 0), R(1, 0) - R(0, 1));
+  return std::atan2(s.norm() / 2.0, c) * 180.0 / M_PI;
+}
+
+double translation_difference_mm(const Transform& a, const Transform& b) {
+  return (a.topRightCorner<3, 1>() - b.topRightCorner<3, 1>()).norm();
+}
+
+Transform orthonormalized(const Transform& T) {
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(T.topLeftCorner<3, 3>(), Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d R = svd.matrixU() * svd.matrixV().transpose();
+  if (R.determinant() < 0) {
+    Eigen::Matrix3d U = svd.matrixU();
+    U.col(2) *= -1;
+    R = U * svd.matrixV().transpose();
+  }
+  Transform out = T;
+  out.topLeftCorner<3, 3>() = R;
+  out.row(3) << 0, 0, 0, 1;
+  return out;
+}
+
+namespace {
+
+constexpr int kVoxelBits = 21;
+constexpr std::int64_t kVoxelOffset = std::int64_t(1) << (kVoxelBits - 1);
+
+}  // namespace
+
+std::vector<Point3f> voxel_downsample(const std::vector<Point3f>& points, float voxel_mm,
+                                      std::vector<std::uint32_t>& representative) {
+  require(voxel_mm > 0 && std::isfinite(voxel_mm), "voxel downsampling: voxel size must be > 0 mm");
+  representative.clear();
+  if (points.empty()) return {};
+  const double inv = 1.0 / voxel_mm;
+  std::vector<std::uint64_t> keys(points.size());
+  bool in_range = true;
+  parallel_for(points.size(), [&](std::size_t begin, std::size_t end) {
+    bool ok = true;
+    for (std::size_t i = begin; i < end; ++i) {
+      const auto ix = static_cast<std::int64_t>(std::floor(points[i].x * inv)) + kVoxelOffset;
+      const auto iy = static_cast<std::int64_t>(std::floor(points[i].y * inv)) + kVoxelOffset;
+      const auto iz = static_cast<std::int64_t>(std::floor(points[i].z * inv)) + kVoxelOffset;
+      const std::int64_t limit = std::int64_t(1) << kVoxelBits;
+      ok = ok && ix >= 0 && iy >= 0 && iz >= 0 && ix < limit && iy < limit && iz < limit;
+      keys[i] = (std::uint64_t(ix) << (2 * kVoxelBits)) | (std::uint64_t(iy) << kVoxelBits) | std::uint64_t(iz);
+    }
+    if (!ok) in_range = false;
+  });
+  require(in_range, "voxel downsampling: voxel size " + std::to_string(voxel_mm) +
+                        " mm is too small for the cloud's coordinates (over 2^20 voxels from the origin)");
+  std::vector<std::uint32_t> order(points.size());
+  std::iota(order.begin(), order.end(), 0u);
+  // Stable: within a voxel the input order decides the representative, whatever the sort does.
+  std::stable_sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) { return keys[a] < keys[b]; });
+  std::vector<Point3f> out;
+  for (std::size_t i = 0; i < order.size();) {
+    std::size_t j = i;
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    while (j < order.size() && keys[order[j]] == keys[order[i]]) sum += to_eigen(points[order[j++]]);
+    out.push_back(to_point(Eigen::Vector3d(sum / double(j - i))));
+    representative.push_back(order[i]);
+    i = j;
+  }
+  return out;
+}
+
+std::vector<Point3f> voxel_downsample(const std::vector<Point3f>& points, float voxel_mm) {
+  std::vector<std::uint32_t> representative;
+  return voxel_downsample(points, voxel_mm, representative);
+}
+
+namespace {
+
+Plane plane_from_moments(const Eigen::Vector3d& mean, const Eigen::Matrix3d& covariance, double* curvature) {
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
+  solver.computeDirect(covariance);
+  Plane plane;
+  plane.point = mean;
+  Eigen::Vector3d n = solver.eigenvectors().col(0);
+  if (!n.allFinite() || n.norm() < 0.5) n = Eigen::Vector3d::UnitZ();
+  plane.normal = n.normalized();
+  if (curvature) {
+    const Eigen::Vector3d l = solver.eigenvalues().cwiseMax(0.0);
+    const double sum = l.sum();
+    *curvature = sum > 0 ? l(0) / sum : 0.0;
+  }
+  return plane;
+}
+
+}  // namespace
+
+Plane fit_plane(const std::vector<Point3f>& points, const std::uint32_t* indices, std::size_t count, double* curvature) {
+  require(count >= 3, "plane fit: needs at least 3 points");
+  // Centred on the first point: keeps the covariance accurate far from the origin.
+  const Eigen::Vector3d origin = to_eigen(points[indices[0]]);
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d sum_sq = Eigen::Matrix3d::Zero();
+  for (std::size_t i = 0; i < count; ++i) {
+    const Eigen::Vector3d d = to_eigen(points[indices[i]]) - origin;
+    sum += d;
+    sum_sq += d * d.transpose();
+  }
+  const Eigen::Vector3d mean = sum / double(count);
+  const Eigen::Matrix3d covariance = sum_sq / double(count) - mean * mean.transpose();
+  return plane_from_moments(origin + mean, covariance, curvature);
+}
+
+Plane fit_plane(const Point3f* points, std::size_t count, double* curvature) {
+  require(count >= 3, "plane fit: needs at least 3 points");
+  const Eigen::Vector3d origin = to_eigen(points[0]);
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d sum_sq = Eigen::Matrix3d::Zero();
+  for (std::size_t i = 0; i < count; ++i) {
+    const Eigen::Vector3d d = to_eigen(points[i]) - origin;
+    sum += d;
+    sum_sq += d * d.transpose();
+  }
+  const Eigen::Vector3d mean = sum / double(count);
+  const Eigen::Matrix3d covariance = sum_sq / double(count) - mean * mean.transpose();
+  return plane_from_moments(origin + mean, covariance, curvature);
+}
+
+std::vector<Point3f> estimate_normals(const std::vector<Point3f>& points, const KdTree& tree, std::size_t k) {
+  require(k >= 3, "normal estimation: needs k >= 3 neighbours");
+  std::vector<Point3f> normals(points.size());
+  const std::vector<Point3f>& cloud = tree.points();
+  parallel_for(points.size(), [&](std::size_t begin, std::size_t end) {
+    std::vector<Neighbour> found(k);
+    std::vector<std::uint32_t> indices(k);
+    for (std::size_t i = begin; i < end; ++i) {
+      const std::size_t n = tree.k_nearest(points[i], k, found.data());
+      if (n < 3) {
+        normals[i] = Point3f{0, 0, 1};
+        continue;
+      }
+      for (std::size_t j = 0; j < n; ++j) indices[j] = found[j].index;
+      normals[i] = to_point(fit_plane(cloud, indices.data(), n).normal);
+    }
+  });
+  return normals;
+}
+
+void orient_towards(std::vector<Point3f>& normals, const std::vector<Point3f>& points, const Eigen::Vector3d& viewpoint) {
+  require(normals.size() == points.size(), "orient normals: one normal per point needed");
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const Eigen::Vector3d n = to_eigen(normals[i]);
+    if (n.dot(viewpoint - to_eigen(points[i])) < 0) normals[i] = to_point(Eigen::Vector3d(-n));
+  }
+}
+
+void orient_outward(std::vector<Point3f>& normals, const std::vector<Point3f>& points, const KdTree& tree,
+                    std::size_t k) {
+  require(normals.size() == points.size() && tree.size() == points.size(),
+          "orient normals: the tree must hold exactly the points, one normal each");
+  const std::size_t n = points.size();
+  std::vector<std::uint32_t> neighbours(n * k, 0);
+  std::vector<std::uint8_t> neighbour_count(n, 0);
+  parallel_for(n, [&](std::size_t begin, std::size_t end) {
+    std::vector<Neighbour> found(k + 1);
+    for (std::size_t i = begin; i < end; ++i) {
+      const std::size_t m = tree.k_nearest(points[i], k + 1, found.data());
+      std::size_t c = 0;
+      for (std::size_t j = 0; j < m && c < k; ++j)
+        if (found[j].index != i) neighbours[i * k + c++] = found[j].index;
+      neighbour_count[i] = static_cast<std::uint8_t>(c);
+    }
+  });
+  // Prim's maximum spanning tree on |n_i . n_j|: the sign travels first across the flattest connections,
+  // so it turns sharp edges (where a wrong flip is likely) last.
+  std::vector<std::uint8_t> visited(n, 0);
+  std::vector<std::uint32_t> component(n, 0);
+  std::uint32_t components = 0;
+  using Item = std::pair<float, std::pair<std::uint32_t, std::uint32_t>>;  // weight, (from, to)
+  for (std::uint32_t seed = 0; seed < n; ++seed) {
+    if (visited[seed]) continue;
+    const std::uint32_t id = components++;
+    std::priority_queue<Item> queue;
+    visited[seed] = 1;
+    component[seed] = id;
+    auto push_edges = [&](std::uint32_t from) {
+      const Eigen::Vector3f nf = to_eigenf(normals[from]);
+      for (std::size_t j = 0; j < neighbour_count[from]; ++j) {
+        const std::uint32_t to = neighbours[from * k + j];
+        if (!visited[to]) queue.push({std::abs(nf.dot(to_eigenf(normals[to]))), {from, to}});
+      }
+    };
+    push_edges(seed);
+    while (!queue.empty()) {
+      const auto [weight, edge] = queue.top();
+      queue.pop();
+      const auto [from, to] = edge;
+      if (visited[to]) continue;
+      visited[to] = 1;
+      component[to] = id;
+      if (to_eigenf(normals[from]).dot(to_eigenf(normals[to])) < 0)
+        normals[to] = Point3f{-normals[to].x, -normals[to].y, -normals[to].z};
+      push_edges(to);
+    }
+  }
+  std::vector<Eigen::Vector3d> centroid(components, Eigen::Vector3d::Zero());
+  std::vector<std::size_t> count(components, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    centroid[component[i]] += to_eigen(points[i]);
+    ++count[component[i]];
+  }
+  for (std::uint32_t c = 0; c < components; ++c) centroid[c] /= double(count[c]);
+  std::vector<long long> outward_votes(components, 0);
+  for (std::size_t i = 0; i < n; ++i)
+    outward_votes[component[i]] += to_eigen(normals[i]).dot(to_eigen(points[i]) - centroid[component[i]]) >= 0 ? 1 : -1;
+  for (std::size_t i = 0; i < n; ++i)
+    if (outward_votes[component[i]] < 0) normals[i] = Point3f{-normals[i].x, -normals[i].y, -normals[i].z};
+}
+
+}  // namespace deflash::geometry
