@@ -35,11 +35,12 @@
 #include <vector>
 
 #include "deflash/core/point_cloud.hpp"
+#include "deflash/core/triangle_mesh.hpp"
 
 namespace deflash::io {
 
 // Indices into PointCloud::points, corners in the order the file gives them.
-using Triangle = std::array<std::uint32_t, 3>;
+using Triangle = TriangleIndices;
 
 struct ReadResult {
   PointCloud cloud;                             // frame_id left empty: the caller knows what the file is
