@@ -1,0 +1,6 @@
+# Path fitting: body contour, lifting onto the flash root, fitting/verification split, cubic B-spline
+# interpolation, validation, path image. OpenCV stays inside the .cpp files.
+deflash_library(pathfit
+  SOURCES src/contour.cpp src/lift.cpp src/nurbs.cpp src/validation.cpp src/path_image.cpp
+  PUBLIC_DEPENDS deflash::core deflash::geometry Eigen3::Eigen
+  PRIVATE_DEPENDS opencv_core opencv_imgproc opencv_imgcodecs)

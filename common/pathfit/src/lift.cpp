@@ -1,0 +1,205 @@
+#include "deflash/pathfit/lift.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <string>
+
+#include "deflash/core/error.hpp"
+#include "deflash/geometry/kd_tree.hpp"
+#include "deflash/geometry/parallel.hpp"
+
+namespace deflash::pathfit {
+namespace {
+
+std::string num(double value) {
+  std::ostringstream s;
+  s << value;
+  return s.str();
+}
+
+void check(const LiftOptions& o) {
+  require(o.root_band_mm > 0, "lift_contour: root_band_mm = " + num(o.root_band_mm) + " mm must be > 0");
+  require(o.height_reach_mm >= o.root_band_mm, "lift_contour: height_reach_mm = " + num(o.height_reach_mm) +
+                                                   " mm must be >= root_band_mm = " + num(o.root_band_mm) + " mm");
+  require(o.height_window_mm >= 0, "lift_contour: height_window_mm = " + num(o.height_window_mm) + " mm must be >= 0");
+  require(o.axial_smoothing_sigma_mm > 0,
+          "lift_contour: axial_smoothing_sigma_mm = " + num(o.axial_smoothing_sigma_mm) + " mm must be > 0");
+  require(o.plane_prior_points > 0, "lift_contour: plane_prior_points = " + num(o.plane_prior_points) + " must be > 0");
+  require(o.max_snap_mm >= 0, "lift_contour: max_snap_mm = " + num(o.max_snap_mm) + " mm must be >= 0");
+  require(o.snap_iterations >= 1, "lift_contour: snap_iterations = " + std::to_string(o.snap_iterations) + " must be >= 1");
+  require(o.snap_tolerance_mm > 0, "lift_contour: snap_tolerance_mm = " + num(o.snap_tolerance_mm) + " mm must be > 0");
+  require(o.min_normal_cosine > 0 && o.min_normal_cosine < 1,
+          "lift_contour: min_normal_cosine = " + num(o.min_normal_cosine) + " must be in (0, 1)");
+}
+
+}  // namespace
+
+LiftedContour lift_contour(const Contour& contour, const ProjectionFrame& frame, const std::vector<Point3f>& flash,
+                           const std::vector<float>& heights, const LiftOptions& o, const ClosestOnBody* closest) {
+  check(frame);
+  check(o);
+  const std::size_t m = contour.points_uv.size();
+  require(m >= 8, "lift_contour: the contour has " + std::to_string(m) + " points, need at least 8");
+  require(heights.size() == flash.size(), "lift_contour: " + std::to_string(flash.size()) + " flash points but " +
+                                              std::to_string(heights.size()) + " flash heights");
+  require(flash.size() >= 3, "lift_contour: no flash: nothing to grind (" + std::to_string(flash.size()) +
+                                 " flash points; the flash root and parting plane need at least 3)");
+
+  LiftedContour out;
+  // Parting plane through all flash: where no flash touches the contour, the path runs on it.
+  out.parting_plane_scan = geometry::fit_plane(flash.data(), flash.size());
+  const double n_axis = out.parting_plane_scan.normal.dot(frame.axis);
+  require(std::abs(n_axis) > 0.1, "lift_contour: the plane fitted through the flash is nearly parallel to the part axis "
+                                  "(|normal . axis| = " + num(std::abs(n_axis)) + "): flash and axis do not match");
+  const auto& plane = out.parting_plane_scan;
+  auto plane_axial = [&](const Eigen::Vector2d& uv) {
+    // Solve normal . (origin + u U + v V + a A - point) = 0 for a.
+    const Eigen::Vector3d base = frame.point(uv, 0.0);
+    return plane.normal.dot(plane.point - base) / n_axis;
+  };
+
+  // Each flash point to its nearest contour point (in projection).
+  std::vector<Point3f> contour_pts(m);
+  for (std::size_t i = 0; i < m; ++i)
+    contour_pts[i] = {static_cast<float>(contour.points_uv[i].x()), static_cast<float>(contour.points_uv[i].y()), 0.f};
+  const geometry::KdTree tree(contour_pts);
+  const std::size_t nf = flash.size();
+  std::vector<std::uint32_t> owner(nf);
+  std::vector<float> distance(nf), axial(nf);
+  geometry::parallel_for(nf, [&](std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i) {
+      const Eigen::Vector3d p = geometry::to_eigen(flash[i]);
+      const Eigen::Vector2d uv = frame.project(p);
+      const auto nb = tree.nearest({static_cast<float>(uv.x()), static_cast<float>(uv.y()), 0.f});
+      owner[i] = nb.index;
+      distance[i] = std::sqrt(nb.squared_distance_mm2);
+      axial[i] = static_cast<float>(frame.axial(p));
+    }
+  });
+
+  // Per contour point: root sums (residual to the plane) and the attributed heights (CSR by owner).
+  std::vector<double> root_residual(m, 0.0), root_count(m, 0.0);
+  std::vector<std::size_t> start(m + 1, 0);
+  for (std::size_t i = 0; i < nf; ++i) {
+    if (distance[i] > o.height_reach_mm) continue;
+    ++start[owner[i] + 1];
+    if (distance[i] <= o.root_band_mm) {
+      root_residual[owner[i]] += axial[i] - plane_axial(contour.points_uv[owner[i]]);
+      root_count[owner[i]] += 1;
+    }
+  }
+  for (std::size_t i = 0; i < m; ++i) start[i + 1] += start[i];
+  out.flash_points_attributed = start[m];
+  std::vector<float> attributed(start[m]);
+  {
+    std::vector<std::size_t> fill(start.begin(), start.end() - 1);
+    for (std::size_t i = 0; i < nf; ++i)
+      if (distance[i] <= o.height_reach_mm) attributed[fill[owner[i]]++] = heights[i];
+  }
+
+  const double spacing = contour.length_mm / static_cast<double>(m);
+  const long lm = static_cast<long>(m);
+  auto wrap = [lm](long i) { return static_cast<std::size_t>(((i % lm) + lm) % lm); };
+
+  // Axial coordinate: plane + Gaussian-weighted mean residual of the root flash, regularised by the plane.
+  const double sigma = o.axial_smoothing_sigma_mm / spacing;
+  const long half = std::min<long>(static_cast<long>(std::ceil(3 * sigma)), (lm - 1) / 2);
+  std::vector<double> w(static_cast<std::size_t>(half) + 1);
+  for (long k = 0; k <= half; ++k) { const double kd = static_cast<double>(k); w[static_cast<std::size_t>(k)] = std::exp(-0.5 * kd * kd / (sigma * sigma)); }
+  std::vector<double> a(m);
+  out.root_touched.assign(m, 0);
+  for (long i = 0; i < lm; ++i) {
+    double sum = 0, count = 0;
+    for (long k = -half; k <= half; ++k) {
+      const double wk = w[static_cast<std::size_t>(std::abs(k))];
+      sum += wk * root_residual[wrap(i + k)];
+      count += wk * root_count[wrap(i + k)];
+    }
+    const auto ui = static_cast<std::size_t>(i);
+    a[ui] = plane_axial(contour.points_uv[ui]) + sum / (count + o.plane_prior_points);
+    out.root_touched[ui] = count >= o.plane_prior_points ? 1 : 0;
+    out.root_touched_count += out.root_touched[ui];
+  }
+
+  // Heights: statistic over the attributed flash within the window along the contour.
+  const long hw = static_cast<long>(std::floor(o.height_window_mm / spacing));
+  const long hwin = std::min<long>(hw, (lm - 1) / 2);
+  out.flash_height_mm.assign(m, 0.0);
+  geometry::parallel_for(m, [&](std::size_t b, std::size_t e) {
+    std::vector<float> values;
+    for (std::size_t i = b; i < e; ++i) {
+      values.clear();
+      for (long k = -hwin; k <= hwin; ++k) {
+        const std::size_t j = wrap(static_cast<long>(i) + k);
+        values.insert(values.end(), attributed.begin() + static_cast<std::ptrdiff_t>(start[j]),
+                      attributed.begin() + static_cast<std::ptrdiff_t>(start[j + 1]));
+      }
+      if (values.empty()) continue;
+      double h;
+      if (o.height_statistic == HeightStatistic::max) {
+        h = *std::max_element(values.begin(), values.end());
+      } else {
+        const auto rank = static_cast<std::size_t>(std::ceil(0.95 * static_cast<double>(values.size()))) - 1;
+        std::nth_element(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(rank), values.end());
+        h = values[rank];
+      }
+      out.flash_height_mm[i] = std::max(0.0, h);
+    }
+  }, 256);
+
+  // 3D points and in-plane normals.
+  const std::vector<Eigen::Vector2d> n2 = outward_normals(contour.points_uv);
+  out.points_scan.resize(m);
+  out.normals_scan.resize(m);
+  for (std::size_t i = 0; i < m; ++i) {
+    out.points_scan[i] = frame.point(contour.points_uv[i], a[i]);
+    out.normals_scan[i] = (n2[i].x() * frame.u + n2[i].y() * frame.v).normalized();
+  }
+
+  // Snapping onto the body: along the in-plane normal to where the line meets the surface (Newton on the
+  // tangent plane of the closest point). This removes raster quantisation and sensor noise.
+  out.snapped.assign(m, 0);
+  if (closest != nullptr && *closest) {
+    const double max_snap = o.max_snap_mm > 0 ? o.max_snap_mm : 4 * contour.mm_per_pixel;
+    std::vector<Eigen::Vector3d> snapped_points = out.points_scan;
+    geometry::parallel_for(m, [&](std::size_t b, std::size_t e) {
+      for (std::size_t i = b; i < e; ++i) {
+        const Eigen::Vector3d& x0 = out.points_scan[i];
+        const Eigen::Vector3d& dir = out.normals_scan[i];
+        double lambda = 0;
+        bool ok = false;
+        for (int it = 0; it < o.snap_iterations; ++it) {
+          const Eigen::Vector3d x = x0 + lambda * dir;
+          const geometry::SurfacePoint sp = (*closest)(x);
+          const double denom = dir.dot(sp.normal);
+          if (!sp.point.allFinite() || std::abs(denom) < o.min_normal_cosine) break;
+          const double step = sp.normal.dot(sp.point - x) / denom;
+          lambda += step;
+          if (!std::isfinite(lambda) || std::abs(lambda) > max_snap) break;
+          if (std::abs(step) < o.snap_tolerance_mm) {
+            ok = true;
+            break;
+          }
+        }
+        if (ok) {
+          snapped_points[i] = x0 + lambda * dir;
+          out.snapped[i] = 1;
+        }
+      }
+    }, 64);
+    out.points_scan = std::move(snapped_points);
+    for (std::size_t i = 0; i < m; ++i) {
+      out.snapped_count += out.snapped[i];
+    }
+    out.snap_failed_count = m - out.snapped_count;
+  }
+
+  out.arc_length_mm.assign(m, 0.0);
+  for (std::size_t i = 1; i < m; ++i)
+    out.arc_length_mm[i] = out.arc_length_mm[i - 1] + (out.points_scan[i] - out.points_scan[i - 1]).norm();
+  out.length_mm = out.arc_length_mm[m - 1] + (out.points_scan[0] - out.points_scan[m - 1]).norm();
+  return out;
+}
+
+}  // namespace deflash::pathfit

@@ -1,0 +1,1 @@
+deflash_test(test_pathfit SOURCES nurbs_test.cpp contour_test.cpp path_test.cpp DEPENDS deflash::pathfit)

@@ -1,0 +1,258 @@
+// The whole path-fitting chain on an analytic plate: contour, lifting onto the flash root (with and
+// without snapping onto the exact surface), fitting/verification split, periodic cubic, validation.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <ctime>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include "deflash/core/error.hpp"
+#include "deflash/pathfit/contour.hpp"
+#include "deflash/pathfit/lift.hpp"
+#include "deflash/pathfit/nurbs.hpp"
+#include "deflash/pathfit/path_image.hpp"
+#include "deflash/pathfit/validation.hpp"
+#include "plate.hpp"
+
+namespace deflash::pathfit {
+namespace {
+
+using test::PlateOptions;
+
+PlateOptions tilted_plate(double spacing = 0.25) {
+  PlateOptions o;
+  o.spacing = spacing;
+  o.T_plate_to_scan.linear() = Eigen::AngleAxisd(0.4, Eigen::Vector3d(0.3, -1, 0.5).normalized()).toRotationMatrix();
+  o.T_plate_to_scan.translation() = Eigen::Vector3d(-30, 250, 410);
+  return o;
+}
+
+// The default plate, generated once for all tests (keeps the sanitizer run short).
+const test::Plate& default_plate() {
+  static const test::Plate plate = test::make_plate(tilted_plate());
+  return plate;
+}
+
+ProjectionFrame frame_of(const PlateOptions& o) {
+  // The caller knows the axis; the origin is anywhere on it (here 5 mm off the parting plane).
+  return make_projection_frame(o.T_plate_to_scan * Eigen::Vector3d(0, 0, 5),
+                               o.T_plate_to_scan.linear() * Eigen::Vector3d::UnitZ());
+}
+
+struct Result {
+  Contour contour;
+  LiftedContour lifted;
+  FitSplit split;
+  Nurbs curve;
+  Validation validation;
+  double mean_to_truth = 0, max_to_truth = 0;
+};
+
+Result run(const PlateOptions& o, const test::Plate& plate, bool snap) {
+  Result r;
+  const ProjectionFrame frame = frame_of(o);
+  r.contour = trace_body_contour(plate.body, frame);
+  const ClosestOnBody closest = [&o](const Eigen::Vector3d& x) { return test::plate_closest(o, x); };
+  r.lifted = lift_contour(r.contour, frame, plate.flash, plate.heights, {}, snap ? &closest : nullptr);
+  r.split = split_fitting_verification(r.lifted);
+  r.curve = interpolate_cubic(r.split.fitting_points, true);
+  r.validation = validate_path(r.curve, r.split.verification_points);
+  const auto samples = sample(r.curve, 20);
+  double sum = 0;
+  for (const auto& p : samples) {
+    const double d = test::distance_to_true_path(o, p);
+    sum += d;
+    r.max_to_truth = std::max(r.max_to_truth, d);
+  }
+  r.mean_to_truth = sum / static_cast<double>(samples.size());
+  return r;
+}
+
+TEST(Path, SnappedOntoTheSurfaceFollowsTheTrueOutline) {
+  const PlateOptions o = tilted_plate();
+  const test::Plate& plate = default_plate();
+  const Result r = run(o, plate, true);
+  std::printf("snapped: %zu contour points, %zu fitting (%.2f mm), %zu verification; path to truth mean %.5f max %.5f mm; "
+              "E_avg %.5f E_rms %.5f E_max %.5f mm; snapped %zu failed %zu; root touched %zu\n",
+              r.lifted.points_scan.size(), r.split.fitting_points.size(), r.split.spacing_mm,
+              r.split.verification_points.size(), r.mean_to_truth, r.max_to_truth, r.validation.e_avg_mm,
+              r.validation.e_rms_mm, r.validation.e_max_mm, r.lifted.snapped_count, r.lifted.snap_failed_count,
+              r.lifted.root_touched_count);
+  EXPECT_LE(r.mean_to_truth, 0.02);
+  EXPECT_LE(r.max_to_truth, 0.06);
+  EXPECT_LE(r.validation.e_rms_mm, 0.01);
+  EXPECT_EQ(r.lifted.snap_failed_count, 0u);
+  EXPECT_EQ(r.validation.unconverged, 0u);
+  // Fitting and verification sets are disjoint, and the curve passes through every fitting point.
+  for (const auto v : r.split.verification_indices)
+    EXPECT_EQ(std::count(r.split.fitting_indices.begin(), r.split.fitting_indices.end(), v), 0);
+  std::vector<double> t;
+  const Nurbs again = interpolate_cubic(r.split.fitting_points, true, &t);
+  for (std::size_t k = 0; k < t.size(); ++k) EXPECT_LT((again.evaluate(t[k]) - r.split.fitting_points[k]).norm(), 1e-9);
+  // Auto spacing: length / 150 within 1..5 mm.
+  EXPECT_NEAR(r.split.spacing_mm, std::clamp(r.lifted.length_mm / 150, 1.0, 5.0), 0.05);
+  EXPECT_NEAR(r.lifted.length_mm, o.outline.perimeter(), 0.002 * o.outline.perimeter());
+}
+
+TEST(Path, HeightsAlongTheContourAndTheSpanWithoutFlash) {
+  const PlateOptions o = tilted_plate();
+  const test::Plate& plate = default_plate();
+  const ProjectionFrame frame = frame_of(o);
+  const Contour contour = trace_body_contour(plate.body, frame);
+  LiftOptions lo;
+  lo.height_statistic = HeightStatistic::max;
+  const LiftedContour lifted = lift_contour(contour, frame, plate.flash, plate.heights, lo, nullptr);
+  // Arc position of each contour point on the true outline (dense lookup table).
+  const double L = o.outline.perimeter();
+  std::vector<Eigen::Vector2d> table;
+  for (double s = 0; s < L; s += 0.05) {
+    Eigen::Vector2d p, n;
+    o.outline.at(s, p, n);
+    table.push_back(p);
+  }
+  std::size_t in_gap = 0, checked = 0;
+  for (std::size_t i = 0; i < lifted.points_scan.size(); i += 3) {
+    const Eigen::Vector2d q = (o.T_plate_to_scan.inverse() * lifted.points_scan[i]).head<2>();
+    std::size_t best = 0;
+    for (std::size_t k = 1; k < table.size(); ++k)
+      if ((table[k] - q).squaredNorm() < (table[best] - q).squaredNorm()) best = k;
+    const double s = 0.05 * static_cast<double>(best);
+    // Truth: the largest protrusion within the +-2 mm window (flash points every 0.25 mm outward).
+    double truth = 0;
+    for (double ds = -2; ds <= 2; ds += 0.05) truth = std::max(truth, test::flash_protrusion(o, s + ds));
+    auto no_flash_within = [&](double ds) {
+      return test::flash_protrusion(o, s - ds) == 0 && test::flash_protrusion(o, s + ds) == 0;
+    };
+    if (no_flash_within(3)) {
+      ++in_gap;
+      EXPECT_EQ(lifted.flash_height_mm[i], 0.0) << s;
+      // The axial smoothing (sigma 3 mm) reaches 3 sigma into the gap.
+      if (no_flash_within(10)) {
+        EXPECT_EQ(lifted.root_touched[i], 0) << s;
+      }
+    } else if (truth > 0 && test::flash_protrusion(o, s - 3) > 0 && test::flash_protrusion(o, s + 3) > 0) {
+      ++checked;
+      EXPECT_NEAR(lifted.flash_height_mm[i], truth, 0.3) << s;
+      EXPECT_EQ(lifted.root_touched[i], 1) << s;
+    }
+    // Axial coordinate: on the parting plane z = 0 everywhere (root flash is symmetric about it, and
+    // the span without flash follows the plane through all flash).
+    const double z = (o.T_plate_to_scan.inverse() * lifted.points_scan[i]).z();
+    EXPECT_NEAR(z, 0, 0.01) << s;
+  }
+  EXPECT_GT(in_gap, 50u);
+  EXPECT_GT(checked, 200u);
+  EXPECT_GT(lifted.flash_points_attributed, plate.flash.size() * 99 / 100);
+  // The plane through all flash is the parting plane.
+  const Eigen::Vector3d axis = o.T_plate_to_scan.linear() * Eigen::Vector3d::UnitZ();
+  EXPECT_GT(std::abs(lifted.parting_plane_scan.normal.dot(axis)), 0.9999);
+}
+
+TEST(Path, RasterOnlyIsWithinAQuarterPixel) {
+  const PlateOptions o = tilted_plate();
+  const test::Plate& plate = default_plate();
+  const Result r = run(o, plate, false);
+  std::printf("raster only: path to truth mean %.4f max %.4f mm; E_avg %.4f E_rms %.4f E_max %.4f mm\n",
+              r.mean_to_truth, r.max_to_truth, r.validation.e_avg_mm, r.validation.e_rms_mm, r.validation.e_max_mm);
+  EXPECT_LE(r.mean_to_truth, 0.05);
+  EXPECT_EQ(r.lifted.snapped_count, 0u);
+}
+
+TEST(Path, SnapKeepsRasterPointsWhereTheSurfaceIsOutOfReach) {
+  const PlateOptions o = tilted_plate();
+  const test::Plate& plate = default_plate();
+  const ProjectionFrame frame = frame_of(o);
+  const Contour contour = trace_body_contour(plate.body, frame);
+  // A surface 3 mm outside the real one: farther than max_snap_mm (4 pixels = 0.8 mm).
+  const ClosestOnBody shifted = [&o](const Eigen::Vector3d& x) {
+    PlateOptions big = o;
+    big.outline.a += 3;
+    big.outline.b += 3;
+    big.outline.r += 3;
+    return test::plate_closest(big, x);
+  };
+  const LiftedContour lifted = lift_contour(contour, frame, plate.flash, plate.heights, {}, &shifted);
+  EXPECT_EQ(lifted.snapped_count, 0u);
+  EXPECT_EQ(lifted.snap_failed_count, lifted.points_scan.size());
+  const LiftedContour raster = lift_contour(contour, frame, plate.flash, plate.heights, {}, nullptr);
+  for (std::size_t i = 0; i < raster.points_scan.size(); ++i)
+    EXPECT_EQ(raster.points_scan[i], lifted.points_scan[i]);
+}
+
+TEST(Path, ErrorsForNoFlashAndBadSplits) {
+  const PlateOptions o = tilted_plate();
+  const test::Plate& plate = default_plate();
+  const ProjectionFrame frame = frame_of(o);
+  const Contour contour = trace_body_contour(plate.body, frame);
+  try {
+    lift_contour(contour, frame, {}, {}, {}, nullptr);
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("no flash"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(lift_contour(contour, frame, plate.flash, std::vector<float>(3, 0.f), {}, nullptr), Error);
+  const LiftedContour lifted = lift_contour(contour, frame, plate.flash, plate.heights, {}, nullptr);
+  SplitOptions too_many;
+  too_many.mode = SplitOptions::Mode::count;
+  too_many.count = lifted.points_scan.size();
+  EXPECT_THROW(split_fitting_verification(lifted, too_many), Error);
+  SplitOptions by_count;
+  by_count.mode = SplitOptions::Mode::count;
+  by_count.count = 100;
+  by_count.max_verification = 40;
+  const FitSplit split = split_fitting_verification(lifted, by_count);
+  EXPECT_EQ(split.fitting_points.size(), 100u);
+  EXPECT_EQ(split.verification_points.size(), 40u);
+}
+
+TEST(Path, WritesAPicture) {
+  const PlateOptions o = tilted_plate(0.5);
+  const test::Plate plate = test::make_plate(o);
+  const ProjectionFrame frame = frame_of(o);
+  const Contour contour = trace_body_contour(plate.body, frame);
+  const LiftedContour lifted = lift_contour(contour, frame, plate.flash, plate.heights, {}, nullptr);
+  const FitSplit split = split_fitting_verification(lifted);
+  const Nurbs curve = interpolate_cubic(split.fitting_points, true);
+  const auto file = std::filesystem::temp_directory_path() / ("deflash_path_test_" + std::to_string(::getpid()) + ".png");
+  write_path_png(file.string(), plate.body, frame, contour, split.fitting_points, curve, 0.2);
+  std::ifstream in(file, std::ios::binary);
+  char header[8] = {};
+  in.read(header, 8);
+  EXPECT_EQ(std::string(header + 1, 3), "PNG");
+  EXPECT_GT(std::filesystem::file_size(file), 5000u);
+  std::filesystem::remove(file);
+  EXPECT_THROW(write_path_png("/nonexistent-dir/x.png", plate.body, frame, contour, split.fitting_points, curve), Error);
+}
+
+// Speed on ~500k body points (run with --gtest_also_run_disabled_tests; no timing assertions).
+TEST(Path, DISABLED_Timing500k) {
+  const PlateOptions o = tilted_plate(0.18);
+  const test::Plate plate = test::make_plate(o);
+  const ProjectionFrame frame = frame_of(o);
+  const ClosestOnBody closest = [&o](const Eigen::Vector3d& x) { return test::plate_closest(o, x); };
+  using clock = std::chrono::steady_clock;
+  for (int rep = 0; rep < 3; ++rep) {
+    const std::clock_t c0 = std::clock();
+    const auto t0 = clock::now();
+    const Contour contour = trace_body_contour(plate.body, frame);
+    const auto t1 = clock::now();
+    const LiftedContour lifted = lift_contour(contour, frame, plate.flash, plate.heights, {}, &closest);
+    const auto t2 = clock::now();
+    const FitSplit split = split_fitting_verification(lifted);
+    const Nurbs curve = interpolate_cubic(split.fitting_points, true);
+    const auto t3 = clock::now();
+    const Validation v = validate_path(curve, split.verification_points);
+    const auto t4 = clock::now();
+    const double cpu_ms = 1000.0 * static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
+    auto ms = [](auto a, auto b) { return std::chrono::duration<double, std::milli>(b - a).count(); };
+    std::printf("%zu body, %zu flash points: contour %.1f ms, lift %.1f ms, split+fit %.2f ms, validation %.2f ms, "
+                "total %.1f ms, CPU time %.1f ms (E_rms %.4f mm)\n",
+                plate.body.size(), plate.flash.size(), ms(t0, t1), ms(t1, t2), ms(t2, t3), ms(t3, t4), ms(t0, t4),
+                cpu_ms, v.e_rms_mm);
+  }
+}
+
+}  // namespace
+}  // namespace deflash::pathfit
