@@ -1,0 +1,182 @@
+#pragma once
+// Synthetic rough castings with exact ground truth: what every pipeline test and benchmark measures against.
+//
+// The part (frame "reference" = part frame, mm): a plate-like casting with its axis along +Z, bottom face at
+// z = 0, top face at z = height_mm. Its outline in XY is a closed G1 curve of lines and circular arcs
+// (a rounded rectangle with four corner radii, or a lobed shape of convex lobes joined by concave arcs),
+// counter-clockwise seen from +Z. The outline is the parting line at z = z_parting_mm, the widest section:
+// the walls above and below it are drafted inward (ruled surfaces, the outline offset inward by
+// |z - z_parting| * tan(draft)). A quarter-round fillet rounds the top outer edge. The top face carries
+// through holes (vertical cylinders down to the bottom face) and bosses (cylinders standing on the top face,
+// optionally with a concave fillet at their base). Every surface is known exactly, so distances to the
+// body are computed analytically (CastingSurface), never from the mesh or the sampled points.
+//
+// The flash: a fin of thickness flash_thickness_mm centred on z_parting_mm, standing out of the wall by the
+// protrusion p(s) >= 0, a smooth function of the arc length s along the outline; zero on the gaps between
+// flash spans.
+//
+// The scan (frame "scan"): points sampled uniformly by area on the visible surfaces of body and fin, with
+// isotropic Gaussian noise and outlier specks, moved by T_reference_to_scan (p_scan = T * p_reference) and
+// shuffled. Deterministic for a given seed; independent of the thread count. The shape depends only on the
+// seed and the shape options, never on the point counts or the noise.
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "deflash/core/point_cloud.hpp"
+#include "deflash/core/triangle_mesh.hpp"
+#include "deflash/geometry/surface.hpp"
+
+namespace deflash::synthetic {
+
+// One piece of the outline: a line or a circular arc, in the XY plane of the part frame (mm).
+struct OutlineSegment {
+  enum class Kind { Line, Arc };
+  Kind kind = Kind::Line;
+  Eigen::Vector2d start = Eigen::Vector2d::Zero();   // Line: first point
+  Eigen::Vector2d end = Eigen::Vector2d::Zero();     // Line: last point
+  Eigen::Vector2d center = Eigen::Vector2d::Zero();  // Arc
+  double radius_mm = 0;                              // Arc
+  double start_angle_rad = 0;                        // Arc: angle of the first point around center
+  double sweep_rad = 0;  // Arc: signed; > 0 counter-clockwise (convex part of the outline), < 0 concave
+};
+
+struct Hole {  // a through hole, a vertical cylinder from z = 0 to z = height_mm
+  Eigen::Vector2d center = Eigen::Vector2d::Zero();
+  double radius_mm = 0;
+};
+
+struct Boss {  // a cylinder standing on the top face
+  Eigen::Vector2d center = Eigen::Vector2d::Zero();
+  double radius_mm = 0;
+  double height_mm = 0;         // above the top face
+  double fillet_radius_mm = 0;  // concave quarter-round at its base; 0: a sharp base edge
+};
+
+// Flash on [start_mm, start_mm + length_mm) of outline arc length (wrapping around s = 0): the protrusion
+// follows a cosine interpolation through `protrusion_mm` at evenly spaced knots over the span (first knot
+// at the span start, last at its end), multiplied by a smoothstep taper over ramp_mm at both ends.
+struct FlashSpan {
+  double start_mm = 0;
+  double length_mm = 0;
+  double ramp_mm = 0;
+  std::vector<double> protrusion_mm;  // >= 2 knots
+};
+
+enum class OutlineShape { RoundedRectangle, Lobed };
+
+// Everything that defines the part and its flash. Made by make_casting_shape() from the options' seed, or
+// read back from truth.json; all derived quantities (areas, distances) are computed from it.
+struct CastingShape {
+  OutlineShape outline_shape = OutlineShape::RoundedRectangle;
+  std::vector<OutlineSegment> outline;  // closed, G1, counter-clockwise seen from +Z, z = z_parting_mm
+  double height_mm = 0;
+  double z_parting_mm = 0;
+  double draft_upper_deg = 0;  // wall above the parting line, inward from vertical
+  double draft_lower_deg = 0;  // wall below it
+  double top_fillet_radius_mm = 0;
+  std::vector<Hole> holes;
+  std::vector<Boss> bosses;
+  double flash_thickness_mm = 0;
+  std::vector<FlashSpan> flash_spans;
+};
+
+struct CastingOptions {
+  std::uint32_t seed = 1;
+  std::size_t scan_points = 600000;
+  std::size_t reference_points = 200000;
+  double noise_sigma_mm = 0.02;   // isotropic Gaussian, per axis
+  double outlier_fraction = 0.001;
+  enum class Visibility {
+    Full,    // every surface of body and fin
+    TopOnly  // one view from +Z of the part frame: surfaces with outward normal z < top_only_min_normal_z dropped
+  };
+  Visibility visibility = Visibility::Full;
+  double top_only_min_normal_z = -0.05;
+  bool random_pose = true;  // rotation uniform over SO(3), translation uniform in +-300 mm per axis
+
+  // Shape options; the random choices are drawn from `seed`.
+  enum class Shape { Random, RoundedRectangle, Lobed };
+  Shape shape = Shape::Random;
+  int holes = -1;            // 0..4; -1: random 1..4
+  int bosses = -1;           // 0..3; -1: random 1..3
+  bool flash = true;         // false: a clean casting (no fin at all)
+  double max_flash_protrusion_mm = 3.0;  // in [0.2, 3]; the highest knot is drawn in [0.6, 1] x this
+};
+
+struct Casting {
+  CastingOptions options;
+  CastingShape shape;
+  TriangleMesh reference_mesh;  // frame "reference": closed, counter-clockwise from outside
+  PointCloud reference;         // frame "reference": body only, no noise, attributes nx, ny, nz (outward)
+  PointCloud scan;              // frame "scan"
+  Eigen::Matrix4d T_reference_to_scan = Eigen::Matrix4d::Identity();  // p_scan = T * p_reference
+  // Per scan point, in scan order:
+  std::vector<std::uint8_t> is_flash;    // 1: sampled on the fin (outliers are not flash)
+  std::vector<std::uint8_t> is_outlier;  // 1: a speck off the surface
+  std::vector<float> true_height_mm;     // signed distance of the (noisy) point to the exact body, outward +
+  // The parting line (outline at z_parting_mm) as a closed polyline, spacing <= 0.05 mm along the curve,
+  // in the scan frame, with the true flash protrusion (mm, 0 where there is none) at each vertex.
+  std::vector<Point3f> true_contour_scan;
+  std::vector<float> true_contour_protrusion_mm;
+  double z_parting_mm = 0;                                 // part frame
+  Eigen::Vector3d axis_reference = Eigen::Vector3d::UnitZ();  // the part axis (+Z)
+  Eigen::Vector3d axis_scan = Eigen::Vector3d::UnitZ();       // the same axis in the scan frame
+};
+
+// The part and flash for these options (seed and shape options only). Throws Error for options out of range.
+CastingShape make_casting_shape(const CastingOptions& options);
+
+// The whole casting: shape, mesh, reference, scan and ground truth. Throws Error for options out of range.
+Casting generate_casting(const CastingOptions& options);
+
+// Just the reference mesh of a shape (chord error <= 0.002 mm on curved surfaces).
+TriangleMesh casting_mesh(const CastingShape& shape);
+
+// Length of the outline (= the parting line), mm, and the flash protrusion at arc length s (mm, any s:
+// taken modulo the length).
+double outline_length_mm(const CastingShape& shape);
+double flash_protrusion_mm(const CastingShape& shape, double s_mm);
+
+// The exact body surface (without flash) of a shape, in the part frame: closest point, outward normal and
+// signed distance (outward positive). Thread-safe. Valid for queries within a few mm of the body (beyond
+// that, distances stay exact but the closest point may be chosen among the nearest surface patches only).
+class CastingSurface final : public geometry::Surface {
+ public:
+  explicit CastingSurface(const CastingShape& shape);
+  ~CastingSurface() override;
+  CastingSurface(CastingSurface&&) noexcept;
+  CastingSurface& operator=(CastingSurface&&) noexcept;
+
+  geometry::SurfacePoint closest(const Point3f& query) const override;
+  geometry::SurfacePoint closest(const Eigen::Vector3d& query) const;
+  double signed_distance_mm(const Eigen::Vector3d& query) const;
+  bool inside(const Eigen::Vector3d& query) const;  // strictly inside the solid body
+
+  struct Model;
+
+ private:
+  std::unique_ptr<Model> model_;
+};
+
+// Files in `dir` (created if missing):
+//   reference.ply         the mesh: binary PLY, vertices + face lists (frame reference)
+//   reference_points.ply  the sampled reference, binary PLY with float nx, ny, nz
+//   scan.pcd              the scan, binary PCD, x y z only (what a scanner delivers)
+//   truth.ply             the scan points again, in scan order, with float flash (0/1), outlier (0/1),
+//                         height_mm (unit mm)
+//   truth.json            schema "deflash.synthetic-truth/1": pose, options, shape, contour (see the report)
+void write_casting(const Casting& casting, const std::filesystem::path& dir);
+
+// The ground truth of a written casting: truth.json and truth.ply (scan = the points of truth.ply, frame
+// "scan"); reference, reference_mesh stay empty. Throws Error naming the file on anything malformed.
+Casting read_casting_truth(const std::filesystem::path& dir);
+// Everything: the truth plus reference.ply (mesh) and reference_points.ply (with normals).
+Casting read_casting(const std::filesystem::path& dir);
+
+}  // namespace deflash::synthetic
