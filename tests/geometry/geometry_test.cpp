@@ -2,6 +2,9 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
+#include <map>
+#include <tuple>
 #include <cmath>
 #include <random>
 
@@ -51,7 +54,7 @@ TEST(KdTree, KNearestAndRadiusMatchBruteForce) {
 TEST(VoxelDownsample, GivesCentroidPerOccupiedVoxel) {
   const std::vector<Point3f> points = {{0.1f, 0.1f, 0.1f}, {0.3f, 0.5f, 0.9f}, {1.5f, 0.2f, 0.2f}, {-0.5f, 0, 0}};
   std::vector<std::uint32_t> representative;
-  const auto out = voxel_downsample(points, 1.0f, representative);
+  const auto out = voxel_downsample(points, 1.0f, &representative);
   ASSERT_EQ(out.size(), 3u);  // voxels (-1,0,0), (0,0,0), (1,0,0) in index order
   EXPECT_FLOAT_EQ(out[0].x, -0.5f);
   EXPECT_FLOAT_EQ(out[1].x, 0.2f);
@@ -60,6 +63,32 @@ TEST(VoxelDownsample, GivesCentroidPerOccupiedVoxel) {
   EXPECT_EQ(representative, (std::vector<std::uint32_t>{3, 0, 2}));
   EXPECT_THROW(voxel_downsample(points, 0.f), Error);
   EXPECT_THROW(voxel_downsample({{1e9f, 0, 0}}, 1e-3f), Error);
+}
+
+TEST(VoxelDownsample, MatchesAMapOfVoxelsOnRandomClouds) {
+  const auto points = random_points(50000, 4, 500.f);
+  for (float voxel : {0.7f, 3.0f, 25.0f}) {
+    // The obvious implementation: an ordered map from voxel index to (sum, count, first point).
+    std::map<std::array<long long, 3>, std::tuple<Eigen::Vector3d, int, std::uint32_t>> voxels;
+    for (std::uint32_t i = 0; i < points.size(); ++i) {
+      const std::array<long long, 3> key = {(long long)std::floor(points[i].x / double(voxel)),
+                                            (long long)std::floor(points[i].y / double(voxel)),
+                                            (long long)std::floor(points[i].z / double(voxel))};
+      auto [it, inserted] = voxels.try_emplace(key, Eigen::Vector3d::Zero(), 0, i);
+      std::get<0>(it->second) += to_eigen(points[i]);
+      ++std::get<1>(it->second);
+    }
+    std::vector<std::uint32_t> representative;
+    const auto out = voxel_downsample(points, voxel, &representative);
+    ASSERT_EQ(out.size(), voxels.size());
+    std::size_t k = 0;
+    for (const auto& [key, value] : voxels) {
+      const Point3f expected = to_point(Eigen::Vector3d(std::get<0>(value) / std::get<1>(value)));
+      EXPECT_EQ(out[k], expected) << voxel << " voxel " << k;
+      EXPECT_EQ(representative[k], std::get<2>(value));
+      ++k;
+    }
+  }
 }
 
 TEST(Plane, FitRecoversTiltedPlaneFarFromOrigin) {

@@ -1,6 +1,7 @@
 #include "deflash/geometry/geometry.hpp"
 
 #include <algorithm>
+#include <limits>
 #include <cmath>
 #include <numeric>
 #include <queue>
@@ -74,26 +75,45 @@ Transform orthonormalized(const Transform& T) {
 
 namespace {
 
-constexpr int kVoxelBits = 21;
+constexpr int kVoxelBits = 21;  // per axis
 constexpr std::int64_t kVoxelOffset = std::int64_t(1) << (kVoxelBits - 1);
+
+// floor() as an integer without a libm call (no SSE4.1 rounding in the baseline x86-64 target); equal to
+// std::floor for every value in the voxel index range.
+inline std::int64_t floor_to_int(double v) {
+  const auto i = static_cast<std::int64_t>(v);
+  return i - (v < static_cast<double>(i) ? 1 : 0);
+}
 
 }  // namespace
 
 std::vector<Point3f> voxel_downsample(const std::vector<Point3f>& points, float voxel_mm,
-                                      std::vector<std::uint32_t>& representative) {
-  require(voxel_mm > 0 && std::isfinite(voxel_mm), "voxel downsampling: voxel size must be > 0 mm");
-  representative.clear();
+                                      std::vector<std::uint32_t>* representative) {
+  require(voxel_mm > 0 && std::isfinite(voxel_mm),
+          "voxel downsampling: voxel size must be > 0 mm (got " + std::to_string(voxel_mm) + " mm)");
+  if (representative) representative->clear();
   if (points.empty()) return {};
+  require(points.size() < std::numeric_limits<std::uint32_t>::max(), "voxel downsampling: more than 2^32 - 1 points");
   const double inv = 1.0 / voxel_mm;
-  std::vector<std::uint64_t> keys(points.size());
+  const std::size_t n = points.size();
+  // 21 bits per axis: one 63-bit key orders the voxels by (x, y, z) index.
+  std::vector<std::uint64_t> keys(n);
   bool in_range = true;
-  parallel_for(points.size(), [&](std::size_t begin, std::size_t end) {
+  parallel_for(n, [&](std::size_t begin, std::size_t end) {
     bool ok = true;
+    const std::int64_t limit = std::int64_t(1) << kVoxelBits;
     for (std::size_t i = begin; i < end; ++i) {
-      const auto ix = static_cast<std::int64_t>(std::floor(points[i].x * inv)) + kVoxelOffset;
-      const auto iy = static_cast<std::int64_t>(std::floor(points[i].y * inv)) + kVoxelOffset;
-      const auto iz = static_cast<std::int64_t>(std::floor(points[i].z * inv)) + kVoxelOffset;
-      const std::int64_t limit = std::int64_t(1) << kVoxelBits;
+      const double vx = points[i].x * inv, vy = points[i].y * inv, vz = points[i].z * inv;
+      // Out-of-range coordinates must not reach the integer conversion (undefined behaviour).
+      constexpr double kBound = double(std::int64_t(1) << kVoxelBits);
+      if (!(std::abs(vx) < kBound && std::abs(vy) < kBound && std::abs(vz) < kBound)) {
+        ok = false;
+        keys[i] = 0;
+        continue;
+      }
+      const std::int64_t ix = floor_to_int(vx) + kVoxelOffset;
+      const std::int64_t iy = floor_to_int(vy) + kVoxelOffset;
+      const std::int64_t iz = floor_to_int(vz) + kVoxelOffset;
       ok = ok && ix >= 0 && iy >= 0 && iz >= 0 && ix < limit && iy < limit && iz < limit;
       keys[i] = (std::uint64_t(ix) << (2 * kVoxelBits)) | (std::uint64_t(iy) << kVoxelBits) | std::uint64_t(iz);
     }
@@ -101,25 +121,65 @@ std::vector<Point3f> voxel_downsample(const std::vector<Point3f>& points, float 
   });
   require(in_range, "voxel downsampling: voxel size " + std::to_string(voxel_mm) +
                         " mm is too small for the cloud's coordinates (over 2^20 voxels from the origin)");
-  std::vector<std::uint32_t> order(points.size());
-  std::iota(order.begin(), order.end(), 0u);
-  // Stable: within a voxel the input order decides the representative, whatever the sort does.
-  std::stable_sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) { return keys[a] < keys[b]; });
-  std::vector<Point3f> out;
-  for (std::size_t i = 0; i < order.size();) {
-    std::size_t j = i;
-    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-    while (j < order.size() && keys[order[j]] == keys[order[i]]) sum += to_eigen(points[order[j++]]);
-    out.push_back(to_point(Eigen::Vector3d(sum / double(j - i))));
-    representative.push_back(order[i]);
-    i = j;
+  // One pass in input order through an open-addressing table of the occupied voxels: each voxel's sum
+  // gets its points in input order (so the result is exactly reproducible), without sorting all n
+  // points; only the occupied voxels are sorted afterwards, for a deterministic output order.
+  constexpr std::uint64_t kEmpty = ~std::uint64_t(0);  // valid keys use 63 bits
+  std::size_t capacity = 1024;
+  int capacity_bits = 10;
+  while (capacity < n / 4) {
+    capacity <<= 1;
+    ++capacity_bits;
+  }
+  std::vector<std::uint64_t> table_key(capacity, kEmpty);
+  std::vector<std::uint32_t> table_slot(capacity);
+  std::vector<std::uint64_t> slot_key;
+  std::vector<Eigen::Vector3d> sum;
+  std::vector<std::uint32_t> count, first;
+  auto find = [&](std::uint64_t key) {
+    // Fibonacci hashing: the top bits of the product depend on every key bit (x, y and z).
+    std::size_t h = static_cast<std::size_t>((key * 0x9E3779B97F4A7C15ull) >> (64 - capacity_bits));
+    while (table_key[h] != kEmpty && table_key[h] != key) h = (h + 1) & (capacity - 1);
+    return h;
+  };
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint64_t key = keys[i];
+    std::size_t h = find(key);
+    if (table_key[h] == kEmpty) {
+      if (2 * (slot_key.size() + 1) > capacity) {  // keep the load under 1/2: grow and re-insert
+        capacity <<= 1;
+        ++capacity_bits;
+        table_key.assign(capacity, kEmpty);
+        table_slot.resize(capacity);
+        for (std::uint32_t s = 0; s < slot_key.size(); ++s) {
+          const std::size_t g = find(slot_key[s]);
+          table_key[g] = slot_key[s];
+          table_slot[g] = s;
+        }
+        h = find(key);
+      }
+      table_key[h] = key;
+      table_slot[h] = static_cast<std::uint32_t>(slot_key.size());
+      slot_key.push_back(key);
+      sum.push_back(Eigen::Vector3d::Zero());
+      count.push_back(0);
+      first.push_back(static_cast<std::uint32_t>(i));
+    }
+    const std::uint32_t s = table_slot[h];
+    sum[s] += to_eigen(points[i]);
+    ++count[s];
+  }
+  std::vector<std::uint32_t> order(slot_key.size());
+  for (std::uint32_t s = 0; s < order.size(); ++s) order[s] = s;
+  std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) { return slot_key[a] < slot_key[b]; });
+  std::vector<Point3f> out(order.size());
+  if (representative) representative->resize(order.size());
+  for (std::size_t k = 0; k < order.size(); ++k) {
+    const std::uint32_t s = order[k];
+    out[k] = to_point(Eigen::Vector3d(sum[s] / double(count[s])));
+    if (representative) (*representative)[k] = first[s];
   }
   return out;
-}
-
-std::vector<Point3f> voxel_downsample(const std::vector<Point3f>& points, float voxel_mm) {
-  std::vector<std::uint32_t> representative;
-  return voxel_downsample(points, voxel_mm, representative);
 }
 
 namespace {

@@ -37,13 +37,11 @@ double translation_difference_mm(const Transform& a, const Transform& b);
 Transform orthonormalized(const Transform& T);
 
 // Each occupied voxel (edge voxel_mm, grid anchored at the origin) replaced by the centroid of its points.
-// Output order: voxels sorted by (x, y, z) index, so the result is deterministic. Throws Error for
-// voxel_mm <= 0 or a grid so fine that voxel indices would overflow 21 bits per axis.
-std::vector<Point3f> voxel_downsample(const std::vector<Point3f>& points, float voxel_mm);
-// The same, also returning for every output centroid one representative input index (the first point
-// of the voxel in input order).
+// Output order: voxels sorted by (x, y, z) index, so the result is deterministic. `representative`
+// (optional) receives for every centroid one input index: the voxel's first point in input order.
+// Throws Error for voxel_mm <= 0 or a grid so fine that voxel indices would overflow 21 bits per axis.
 std::vector<Point3f> voxel_downsample(const std::vector<Point3f>& points, float voxel_mm,
-                                      std::vector<std::uint32_t>& representative);
+                                      std::vector<std::uint32_t>* representative = nullptr);
 
 // A plane through `point` with unit `normal` (sign arbitrary unless oriented by the caller).
 struct Plane {

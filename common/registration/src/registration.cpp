@@ -1,0 +1,251 @@
+#include "deflash/registration/registration.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "deflash/core/error.hpp"
+#include "deflash/geometry/parallel.hpp"
+#include "internal.hpp"
+
+namespace deflash::registration {
+namespace {
+
+using detail::format_mm;
+using detail::format_number;
+
+// Below these the descriptors and the RANSAC statistics stop meaning anything.
+constexpr std::size_t kMinInputPoints = 50;
+constexpr std::size_t kMinCoarsePoints = 20;
+constexpr std::size_t kMinFinePoints = 50;
+
+// Auto sizes as fractions of the reference's bounding-box diagonal: a 120 x 80 x 30 mm part (diagonal
+// 147 mm) gets 3.7 mm coarse voxels (~2k points on the whole part) and 1.2 mm fine ones (~25k).
+constexpr double kCoarseVoxelsPerDiagonal = 40;
+constexpr double kFineVoxelsPerDiagonal = 120;
+constexpr double kTargetVoxelsPerFineVoxel = 2;
+constexpr double kFeatureRadiusVoxels = 5;  // FPFH support, in coarse voxels
+constexpr std::size_t kOrientNeighbours = 10;
+
+void require_finite(const std::vector<Point3f>& points, const std::string& what) {
+  for (std::size_t i = 0; i < points.size(); ++i)
+    if (!(std::isfinite(points[i].x) && std::isfinite(points[i].y) && std::isfinite(points[i].z)))
+      throw Error(what + ": point " + std::to_string(i) + " is not finite");
+}
+
+double diagonal_of(const std::vector<Point3f>& points) {
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d hi = -lo;
+  for (const auto& p : points) {
+    lo = lo.cwiseMin(geometry::to_eigen(p));
+    hi = hi.cwiseMax(geometry::to_eigen(p));
+  }
+  return (hi - lo).norm();
+}
+
+// A size given explicitly at registration must be the one the reference was prepared with.
+void require_same(double requested, double prepared, const std::string& name) {
+  if (requested == 0) return;  // auto: whatever the reference resolved
+  require(std::abs(requested - prepared) <= 1e-9 * std::max(1.0, std::abs(prepared)),
+          "registration: options " + name + " = " + format_number(requested, 6) + " differs from the " +
+              format_number(prepared, 6) + " the reference was prepared with; prepare it with the same options");
+}
+
+std::vector<Point3f> strided(const std::vector<Point3f>& points, std::size_t max_points) {
+  if (points.size() <= max_points) return points;
+  const std::size_t stride = (points.size() + max_points - 1) / max_points;
+  std::vector<Point3f> out;
+  out.reserve(points.size() / stride + 1);
+  for (std::size_t i = 0; i < points.size(); i += stride) out.push_back(points[i]);
+  return out;
+}
+
+std::string rejection(const std::string& what) { return "registration rejected: " + what; }
+
+}  // namespace
+
+PreparedReference prepare_reference(const std::vector<Point3f>& points, const std::vector<Point3f>& normals,
+                                    const RegistrationOptions& options) {
+  validate(options);
+  require(points.size() >= kMinInputPoints, "reference: " + std::to_string(points.size()) +
+                                                " points; at least " + std::to_string(kMinInputPoints) +
+                                                " are needed to register a part");
+  require(normals.size() == points.size(), "reference: " + std::to_string(normals.size()) + " normals for " +
+                                               std::to_string(points.size()) + " points (one outward normal each)");
+  require_finite(points, "reference");
+  std::vector<Point3f> unit_normals(normals.size());
+  for (std::size_t i = 0; i < normals.size(); ++i) {
+    const Eigen::Vector3d nrm = geometry::to_eigen(normals[i]);
+    const double length = nrm.norm();
+    if (!(std::isfinite(length) && length > 1e-6))
+      throw Error("reference: normal " + std::to_string(i) + " is zero or not finite (outward unit normals needed)");
+    unit_normals[i] = geometry::to_point(Eigen::Vector3d(nrm / length));
+  }
+  detail::require_three_dimensional(detail::principal_spread(points), "reference");
+
+  PreparedReference ref;
+  ref.diagonal_mm = diagonal_of(points);
+  const SamplingOptions& s = options.sampling;
+  ResolvedSampling& r = ref.sampling;
+  r.coarse_voxel_mm = s.coarse_voxel_mm > 0 ? s.coarse_voxel_mm : ref.diagonal_mm / kCoarseVoxelsPerDiagonal;
+  r.fine_voxel_mm = s.fine_voxel_mm > 0 ? s.fine_voxel_mm
+                                        : std::min(r.coarse_voxel_mm, ref.diagonal_mm / kFineVoxelsPerDiagonal);
+  r.target_voxel_mm = s.target_voxel_mm != 0 ? s.target_voxel_mm : r.fine_voxel_mm / kTargetVoxelsPerFineVoxel;
+  r.feature_radius_mm = s.feature_radius_mm > 0 ? s.feature_radius_mm : kFeatureRadiusVoxels * r.coarse_voxel_mm;
+  r.normal_neighbours = s.normal_neighbours;
+  r.feature_max_neighbours = s.feature_max_neighbours;
+
+  // Coarse level: centroids with PCA normals computed exactly as on the scan (so the descriptors agree),
+  // signed by the given outward normal of a point of the voxel.
+  std::vector<std::uint32_t> representative;
+  ref.coarse_points = geometry::voxel_downsample(points, static_cast<float>(r.coarse_voxel_mm), &representative);
+  require(ref.coarse_points.size() >= kMinCoarsePoints,
+          "reference: only " + std::to_string(ref.coarse_points.size()) + " points at the coarse voxel size " +
+              format_mm(r.coarse_voxel_mm) + " (at least " + std::to_string(kMinCoarsePoints) +
+              " needed): make sampling.coarse_voxel_mm smaller");
+  auto coarse_tree = std::make_shared<geometry::KdTree>(ref.coarse_points);
+  ref.coarse_normals = geometry::estimate_normals(ref.coarse_points, *coarse_tree, r.normal_neighbours);
+  for (std::size_t i = 0; i < ref.coarse_normals.size(); ++i) {
+    const Eigen::Vector3d nrm = geometry::to_eigen(ref.coarse_normals[i]);
+    if (nrm.dot(geometry::to_eigen(unit_normals[representative[i]])) < 0)
+      ref.coarse_normals[i] = geometry::to_point(Eigen::Vector3d(-nrm));
+  }
+  ref.coarse_features = compute_fpfh(ref.coarse_points, ref.coarse_normals, *coarse_tree, r.feature_radius_mm,
+                                     r.feature_max_neighbours);
+  ref.coarse_tree = std::move(coarse_tree);
+
+  // ICP target: original surface points and their exact normals, thinned to one per target voxel.
+  std::vector<Point3f> target_points;
+  if (r.target_voxel_mm > 0) {
+    geometry::voxel_downsample(points, static_cast<float>(r.target_voxel_mm), &representative);
+    target_points.reserve(representative.size());
+    ref.target_normals.reserve(representative.size());
+    for (std::uint32_t i : representative) {
+      target_points.push_back(points[i]);
+      ref.target_normals.push_back(unit_normals[i]);
+    }
+  } else {
+    target_points = points;
+    ref.target_normals = std::move(unit_normals);
+  }
+  auto target_tree = std::make_shared<geometry::KdTree>(std::move(target_points));
+  ref.target_spacing_mm = detail::median_spacing(*target_tree);
+  ref.target_tree = std::move(target_tree);
+  return ref;
+}
+
+RegistrationResult register_to_scan(const PreparedReference& reference, const std::vector<Point3f>& scan,
+                                    const RegistrationOptions& options) {
+  detail::Stopwatch total, lap;
+  validate(options);
+  require(reference.coarse_tree && reference.target_tree && !reference.coarse_features.empty(),
+          "registration: the reference was not prepared (use prepare_reference)");
+  const ResolvedSampling& sampling = reference.sampling;
+  require_same(options.sampling.coarse_voxel_mm, sampling.coarse_voxel_mm, "sampling.coarse_voxel_mm");
+  require_same(options.sampling.fine_voxel_mm, sampling.fine_voxel_mm, "sampling.fine_voxel_mm");
+  require_same(options.sampling.target_voxel_mm, sampling.target_voxel_mm, "sampling.target_voxel_mm");
+  require_same(options.sampling.feature_radius_mm, sampling.feature_radius_mm, "sampling.feature_radius_mm");
+  require_same(double(options.sampling.normal_neighbours), double(sampling.normal_neighbours),
+               "sampling.normal_neighbours");
+  require_same(double(options.sampling.feature_max_neighbours), double(sampling.feature_max_neighbours),
+               "sampling.feature_max_neighbours");
+  require(!scan.empty(), "scan: no points to register (empty cloud)");
+  require(scan.size() >= kMinInputPoints, "scan: only " + std::to_string(scan.size()) + " points; at least " +
+                                              std::to_string(kMinInputPoints) + " are needed to register a part");
+  require_finite(scan, "scan");
+
+  RegistrationResult result;
+  // 1. Voxel grids: the fine sample for ICP, the coarse one (from the fine) for features and RANSAC.
+  const std::vector<Point3f> fine = geometry::voxel_downsample(scan, static_cast<float>(sampling.fine_voxel_mm));
+  const std::vector<Point3f> coarse = geometry::voxel_downsample(fine, static_cast<float>(sampling.coarse_voxel_mm));
+  result.scan_coarse_points = coarse.size();
+  require(coarse.size() >= kMinCoarsePoints && fine.size() >= kMinFinePoints,
+          "scan: only " + std::to_string(coarse.size()) + " points at the coarse voxel size " +
+              format_mm(sampling.coarse_voxel_mm) + " and " + std::to_string(fine.size()) + " at the fine one " +
+              format_mm(sampling.fine_voxel_mm) + " (at least " + std::to_string(kMinCoarsePoints) + " and " +
+              std::to_string(kMinFinePoints) + " needed): is the scan tiny, or in another unit than mm?");
+  detail::require_three_dimensional(detail::principal_spread(fine), "scan");
+  result.timings.downsample_ms = lap.lap_ms();
+
+  // 2. Coarse normals, oriented away from the scan's centroid: outward for a closed part and for the
+  // top-and-sides cap a single view sees.
+  const geometry::KdTree coarse_tree(coarse);
+  std::vector<Point3f> coarse_normals = geometry::estimate_normals(coarse, coarse_tree, sampling.normal_neighbours);
+  geometry::orient_outward(coarse_normals, coarse, coarse_tree, kOrientNeighbours);
+  result.timings.normals_ms = lap.lap_ms();
+
+  const std::vector<Feature> features =
+      compute_fpfh(coarse, coarse_normals, coarse_tree, sampling.feature_radius_mm, sampling.feature_max_neighbours);
+  result.timings.features_ms = lap.lap_ms();
+
+  std::vector<Correspondence> nearest, mutual;
+  detail::match_features(reference.coarse_features, features, nearest,
+                         options.matching.mutual_filter ? &mutual : nullptr);
+  const std::vector<Correspondence>& pairs =
+      options.matching.mutual_filter && mutual.size() >= options.matching.min_mutual_correspondences ? mutual
+                                                                                                      : nearest;
+  result.timings.matching_ms = lap.lap_ms();
+
+  // 3. RANSAC.
+  RansacOptions ransac = options.ransac;
+  if (ransac.distance_mm <= 0) ransac.distance_mm = 1.5 * sampling.coarse_voxel_mm;
+  result.coarse = ransac_on_correspondences(reference.coarse_points, coarse, pairs, *reference.coarse_tree, ransac,
+                                            options.ransac.min_edge_length_voxels * sampling.coarse_voxel_mm);
+  result.timings.ransac_ms = lap.lap_ms();
+  if (!result.coarse.found) {
+    result.rejection_reason =
+        rejection("coarse alignment found no consistent sample among " + std::to_string(pairs.size()) +
+                  " feature correspondences (" + std::to_string(result.coarse.iterations) +
+                  " drawn) — wrong part or bad scan?");
+    result.timings.total_ms = total.lap_ms();
+    return result;
+  }
+
+  // 4. ICP scan -> reference over shrinking correspondence distances.
+  std::vector<double> levels = options.fine.level_distances_mm;
+  if (levels.empty())
+    levels = {1.5 * sampling.coarse_voxel_mm, 0.4 * sampling.coarse_voxel_mm,
+              std::max(sampling.fine_voxel_mm, 3 * reference.target_spacing_mm)};
+  const std::vector<Point3f> intermediate = strided(fine, options.fine.intermediate_max_points);
+  const std::vector<Point3f> final_sample = strided(fine, options.fine.final_max_points);
+  result.scan_fine_points = final_sample.size();
+  Transform T_scan_to_reference = geometry::inverse_rigid(result.coarse.T_reference_to_scan);
+  int iterations = 0;
+  double previous_scale = 0;
+  for (std::size_t level = 0; level < levels.size(); ++level) {
+    const bool last = level + 1 == levels.size();
+    const bool first = level == 0 && !last;
+    const std::vector<Point3f>& source = last ? final_sample : (first ? coarse : intermediate);
+    IcpOptions icp_options = options.fine.icp;
+    icp_options.max_correspondence_distance_mm = levels[level];
+    if (level > 0 && icp_options.initial_kernel_scale_mm <= 0 && previous_scale > 0)
+      icp_options.initial_kernel_scale_mm = 4 * previous_scale;
+    const geometry::KdTree& target = first ? *reference.coarse_tree : *reference.target_tree;
+    const std::vector<Point3f>& normals = first ? reference.coarse_normals : reference.target_normals;
+    result.fine = detail::icp(source, target, normals, T_scan_to_reference, icp_options, last);
+    T_scan_to_reference = result.fine.T_source_to_target;
+    previous_scale = result.fine.kernel_scale_mm;
+    iterations += result.fine.iterations;
+  }
+  result.fine.iterations = iterations;
+  result.T_reference_to_scan = geometry::inverse_rigid(T_scan_to_reference);
+  result.timings.icp_ms = lap.lap_ms();
+
+  // 5. Gate: a wrong part or a bad scan must never reach path planning.
+  const GateOptions& gate = options.gate;
+  if (result.fine.fitness < gate.min_fitness) {
+    result.rejection_reason = rejection("fitness " + format_number(result.fine.fitness, 3) + " below the minimum " +
+                                        format_number(gate.min_fitness, 3) + " (fraction of scan points within " +
+                                        format_mm(levels.back()) + " of the reference) — wrong part or bad scan?");
+  } else if (result.fine.inlier_rmse_mm > gate.max_inlier_rmse_mm) {
+    result.rejection_reason =
+        rejection("inlier RMSE " + format_mm(result.fine.inlier_rmse_mm) + " above the maximum " +
+                  format_mm(gate.max_inlier_rmse_mm) + " — wrong part, bad scan or a deformed casting?");
+  } else {
+    result.accepted = true;
+  }
+  result.timings.total_ms = total.lap_ms();
+  return result;
+}
+
+}  // namespace deflash::registration
