@@ -1,24 +1,19 @@
 #!/usr/bin/env bash
-# The main job on a sample. Until the pipeline exists, that is the foundation's round trip: a generated
-# 600k-point laser-profile scan is written as an organized PCD file, published Draco-compressed by one
-# process, received by another over loopback DDS, decoded, written out, and compared point by point with
-# the original against the codec's error bound.
+# The main job on a sample: a synthetic rough casting (reference mesh, 600k-point scan in a random pose,
+# and its ground truth) is generated, then `deflash run` registers the reference to the scan, measures
+# the flash and fits the grinding path. The outputs land in out/demo/run.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
-cloud="$root/build/tools/cloud/deflash-cloud"
+synth="$root/build/tools/synth-casting/deflash-synth-casting"
+deflash="$root/build/tools/deflash/deflash"
+for tool in "$synth" "$deflash"; do
+  [ -x "$tool" ] || { echo "demo: $tool is missing; run tools/build.sh first" >&2; exit 1; }
+done
 out="$root/out/demo"
-[ -x "$cloud" ] || { echo "demo: $cloud is missing; run tools/build.sh first" >&2; exit 1; }
+rm -rf "$out/run"
 mkdir -p "$out"
-export CYCLONEDDS_URI="file://$root/deploy/cyclonedds/loopback.xml"
-job="demo-$(date +%Y%m%d-%H%M%S)-$$"
 
-"$cloud" synth --out "$out/scan.pcd"
-"$cloud" receive --job "$job" --out "$out/received.pcd" --timeout 60 > "$out/receive.log" 2>&1 &
-receiver=$!
-trap 'kill $receiver 2>/dev/null || true' EXIT
-"$cloud" send "$out/scan.pcd" --job "$job" --timeout 60
-wait "$receiver" || { cat "$out/receive.log" >&2; exit 1; }
-trap - EXIT
-cat "$out/receive.log"
-"$cloud" compare "$out/scan.pcd" "$out/received.pcd"
-echo "demo: the scan is in $out/scan.pcd, what came over the bus in $out/received.pcd"
+"$synth" --out "$out/casting" --seed 7
+"$deflash" run --reference "$out/casting/reference.ply" --scan "$out/casting/scan.pcd" --out "$out/run"
+echo "demo: report $out/run/report.json, flash $out/run/flash.ply, images $out/run/heightmap.png and $out/run/path.png"
+echo "demo: the true pose and flash are in $out/casting/truth.json"

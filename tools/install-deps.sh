@@ -12,7 +12,6 @@ packages=(
   libgtest-dev libgmock-dev
   libcli11-dev nlohmann-json3-dev
   libeigen3-dev libnanoflann-dev       # linear algebra, 3D KD-trees
-  libpcl-dev                           # FPFH features (only pcl_features/search/kdtree/common are linked)
   libopencv-dev                        # contour rasters, Canny, contour tracing, PNG images
   libyaml-cpp-dev                      # pipeline configuration files
 )

@@ -1,0 +1,73 @@
+#pragma once
+// The flash pipeline in one process: reference model and scan in, report, flash cloud and path out.
+//
+//   load_reference()  once per part: the mesh or cloud, its outward normals, the surface used for
+//                     distances, and the registration's prepared (downsampled, featured) reference
+//   run()             per scan: registration (quality gate) -> flash segmentation and heights -> body
+//                     contour -> B-spline path -> validation. A bad scan does not throw: the Result's
+//                     report says which stage failed and why, and there is no path
+//   write_outputs()   report.json, flash.ply, heightmap.png, path.png into a directory
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "deflash/core/point_cloud.hpp"
+#include "deflash/core/triangle_mesh.hpp"
+#include "deflash/pathfit/contour.hpp"
+#include "deflash/pathfit/lift.hpp"
+#include "deflash/pathfit/nurbs.hpp"
+#include "deflash/pathfit/validation.hpp"
+#include "deflash/pipeline/options.hpp"
+#include "deflash/pipeline/report.hpp"
+#include "deflash/segmentation/segmentation.hpp"
+
+namespace deflash::pipeline {
+
+struct ReferenceInfo {
+  std::string file;                // as given, or a label for in-memory models
+  std::string kind;                // "mesh" or "points"
+  std::size_t points = 0;          // reference points used for registration (and distances for "points")
+  std::size_t triangles = 0;
+  bool normals_estimated = false;  // a point cloud without nx, ny, nz: normals fitted and oriented outward
+};
+
+// One part's reference, ready for any number of scans (and threads): immutable once made.
+class ReferenceModel;
+using ReferenceHandle = std::shared_ptr<const ReferenceModel>;
+
+// .stl or .ply with faces: a mesh (sampled for registration, exact point-to-triangle distances);
+// .ply without faces or .pcd: points (normals from nx/ny/nz attributes, else estimated). Throws Error.
+ReferenceHandle load_reference(const std::filesystem::path& file, const PipelineOptions& options);
+ReferenceHandle make_reference(const TriangleMesh& mesh, const PipelineOptions& options, const std::string& label);
+ReferenceHandle make_reference(const PointCloud& points, const PipelineOptions& options, const std::string& label);
+const ReferenceInfo& info(const ReferenceModel& model);
+
+// Reads a scan (.ply or .pcd; an organized PCD keeps its grid). Throws Error naming the file.
+PointCloud load_scan(const std::filesystem::path& file);
+
+struct Result {
+  Report report;
+  PointCloud scan;                                    // as given, frame "scan"
+  std::optional<segmentation::FlashSegmentation> segmentation;
+  std::vector<float> signed_distance_mm;              // per scan point, to the reference surface, outward +
+  pathfit::ProjectionFrame projection;                // scan frame, around the part's axis
+  std::optional<pathfit::Contour> contour;            // 2D, in the projection
+  std::optional<pathfit::LiftedContour> lifted;       // 3D, scan frame
+  std::optional<pathfit::Nurbs> path;                 // scan frame, mm
+  std::vector<Eigen::Vector3d> fitting_points_scan;
+  bool ok() const { return report.status == "ok"; }
+};
+
+Result run(const ReferenceModel& reference, PointCloud scan, const PipelineOptions& options);
+
+// The flash points exactly as they were in the scan (scan frame), with a float "height" (mm) attribute.
+PointCloud flash_cloud(const Result& result);
+
+// Writes report.json always; flash.ply and heightmap.png once segmentation ran; path.png when a path was
+// fitted. Returns the files written.
+std::vector<std::filesystem::path> write_outputs(const Result& result, const std::filesystem::path& directory,
+                                                 const PipelineOptions& options);
+
+}  // namespace deflash::pipeline

@@ -1,0 +1,96 @@
+#pragma once
+// The run report: what `deflash run` (and later the services) tell the person and the robot cell about one
+// casting. Plain values only, so that it can be written, read back and compared without the pipeline.
+//
+// Written as JSON, "schema": "deflash.report/1" (docs/report.md describes every field). Lengths are mm,
+// angles degrees, times milliseconds; every point and transform names its frame.
+#include <cstddef>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace deflash::pipeline {
+
+inline constexpr const char* kReportSchema = "deflash.report/1";
+
+struct HeightSummary {
+  std::size_t count = 0;
+  double mean_mm = 0, std_mm = 0, max_mm = 0, p95_mm = 0;
+};
+
+struct RegionReport {
+  int id = 0;
+  HeightSummary height;
+  Eigen::Vector3d centroid_scan_mm = Eigen::Vector3d::Zero();
+  Eigen::Vector3d bounds_min_scan_mm = Eigen::Vector3d::Zero();
+  Eigen::Vector3d bounds_max_scan_mm = Eigen::Vector3d::Zero();
+};
+
+struct RegistrationReport {
+  Eigen::Matrix4d transform_reference_to_scan = Eigen::Matrix4d::Identity();
+  double fitness = 0;            // fraction of scan sample points with a reference point within the threshold
+  double inlier_rmse_mm = 0;     // point-to-plane residual of those inliers
+  int icp_iterations = 0;
+  double coarse_fitness = 0;
+  double coarse_inlier_rmse_mm = 0;
+  bool accepted = false;
+  std::string rejection_reason;  // empty when accepted
+};
+
+struct FlashReport {
+  std::size_t points = 0;            // flash points kept (after outlier removal)
+  std::size_t candidates = 0;        // points beyond the tolerance before outlier removal
+  std::size_t outliers_removed = 0;  // isolated specks
+  std::size_t deficit_points = 0;    // points more than the tolerance inside the reference surface
+  double tolerance_mm = 0;
+  HeightSummary height;
+  std::vector<RegionReport> regions;
+};
+
+struct ValidationReport {
+  std::size_t verification_points = 0;
+  double e_avg_mm = 0, e_rms_mm = 0, e_max_mm = 0;
+};
+
+struct PathReport {
+  std::string frame = "scan";
+  int degree = 3;
+  bool closed = true;
+  std::vector<double> knots;
+  std::vector<Eigen::Vector3d> control_points;  // mm, scan frame
+  std::vector<double> weights;
+  double domain_begin = 0, domain_end = 1;      // parameter range that traces the path once
+  std::vector<Eigen::Vector3d> fitting_points;  // mm, scan frame
+  std::vector<double> fitting_parameters;       // curve parameter of each fitting point
+  double length_mm = 0;
+  // Along the contour: arc length from the start (mm) and the flash height there (mm, 0 where none).
+  std::vector<double> contour_arc_length_mm;
+  std::vector<double> contour_flash_height_mm;
+  std::size_t contour_points_snapped = 0;       // moved onto the registered reference surface
+  std::size_t contour_points = 0;
+  ValidationReport validation;
+};
+
+struct Report {
+  std::string status = "ok";  // "ok" or "failed"
+  std::string failure;        // why, when failed: the same sentence the command prints
+  std::string failed_stage;   // "load", "registration", ... when failed
+  std::string note;           // e.g. why an ok run has no path (no flash to grind)
+  std::string reference_file, scan_file;
+  std::string reference_kind;  // "mesh" or "points"
+  std::size_t reference_points = 0, scan_points = 0;
+  std::optional<RegistrationReport> registration;
+  std::optional<FlashReport> flash;
+  std::optional<PathReport> path;
+  // Stage name -> wall time in ms, in pipeline order (names: load, registration, segmentation, heights,
+  // contour, fit, validation, total).
+  std::vector<std::pair<std::string, double>> timings_ms;
+};
+
+std::string to_json(const Report& report);          // pretty-printed, stable key order
+void write_report(const Report& report, const std::string& path);  // atomic
+
+}  // namespace deflash::pipeline

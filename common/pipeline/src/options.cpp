@@ -1,0 +1,219 @@
+#include "deflash/pipeline/options.hpp"
+
+#include <fstream>
+#include <sstream>
+
+#include "yaml_section.hpp"
+
+namespace deflash::pipeline {
+namespace {
+
+using detail::YamlSection;
+
+// Enumerations are written as words in the file; each reader lists the words it accepts.
+template <typename Enum>
+void read_enum(YamlSection& section, const std::string& key, Enum& value,
+               const std::vector<std::pair<std::string, Enum>>& words, const std::string& path) {
+  std::string word;
+  for (const auto& [name, v] : words)
+    if (v == value) word = name;
+  section.read(key, word);
+  for (const auto& [name, v] : words)
+    if (name == word) {
+      value = v;
+      return;
+    }
+  std::string accepted;
+  for (const auto& entry : words) accepted += (accepted.empty() ? "" : ", ") + entry.first;
+  throw Error(path + "." + key + ": '" + word + "' is not one of " + accepted);
+}
+
+void read_reference(YamlSection s, ReferenceOptions& o) {
+  s.read_vector("part_axis", o.part_axis);
+  s.read("mesh_sample_points", o.mesh_sample_points);
+  s.read("mesh_sample_seed", o.mesh_sample_seed);
+  s.read("normal_neighbours", o.normal_neighbours);
+  s.reject_unknown();
+}
+
+void read_registration(YamlSection s, registration::RegistrationOptions& o) {
+  {
+    YamlSection t = s.section("sampling");
+    t.read("coarse_voxel_mm", o.sampling.coarse_voxel_mm);
+    t.read("fine_voxel_mm", o.sampling.fine_voxel_mm);
+    t.read("target_voxel_mm", o.sampling.target_voxel_mm);
+    t.read("normal_neighbours", o.sampling.normal_neighbours);
+    t.read("feature_radius_mm", o.sampling.feature_radius_mm);
+    t.read("feature_max_neighbours", o.sampling.feature_max_neighbours);
+    t.reject_unknown();
+  }
+  {
+    YamlSection t = s.section("matching");
+    t.read("mutual_filter", o.matching.mutual_filter);
+    t.read("min_mutual_correspondences", o.matching.min_mutual_correspondences);
+    t.reject_unknown();
+  }
+  {
+    YamlSection t = s.section("ransac");
+    t.read("max_iterations", o.ransac.max_iterations);
+    t.read("confidence", o.ransac.confidence);
+    t.read("distance_mm", o.ransac.distance_mm);
+    t.read("edge_length_similarity", o.ransac.edge_length_similarity);
+    t.read("min_edge_length_voxels", o.ransac.min_edge_length_voxels);
+    t.read("rescore_hypotheses", o.ransac.rescore_hypotheses);
+    t.read("seed", o.ransac.seed);
+    t.reject_unknown();
+  }
+  {
+    YamlSection t = s.section("icp");
+    read_enum(t, "method", o.fine.icp.method,
+              {{"point_to_plane", registration::IcpMethod::PointToPlane},
+               {"point_to_point", registration::IcpMethod::PointToPoint}},
+              "registration.icp");
+    read_enum(t, "kernel", o.fine.icp.kernel,
+              {{"none", registration::RobustKernel::None},
+               {"huber", registration::RobustKernel::Huber},
+               {"tukey", registration::RobustKernel::Tukey}},
+              "registration.icp");
+    t.read("kernel_scale_mm", o.fine.icp.kernel_scale_mm);
+    t.read("max_iterations", o.fine.icp.max_iterations);
+    t.read("relative_rmse_change", o.fine.icp.relative_rmse_change);
+    t.read("level_distances_mm", o.fine.level_distances_mm);
+    t.read("intermediate_max_points", o.fine.intermediate_max_points);
+    t.reject_unknown();
+  }
+  {
+    YamlSection t = s.section("gate");
+    t.read("min_fitness", o.gate.min_fitness);
+    t.read("max_inlier_rmse_mm", o.gate.max_inlier_rmse_mm);
+    t.reject_unknown();
+  }
+  s.reject_unknown();
+}
+
+void read_surface(YamlSection s, segmentation::PointCloudSurfaceOptions& o) {
+  s.read("plane_neighbours", o.plane_neighbours);
+  read_enum(s, "normal", o.normal,
+            {{"plane_fit", segmentation::NormalEstimate::PlaneFit}, {"pca", segmentation::NormalEstimate::Pca}},
+            "surface");
+  s.read("normal_neighbours", o.normal_neighbours);
+  s.reject_unknown();
+}
+
+void read_segmentation(YamlSection s, segmentation::SegmentationOptions& o) {
+  s.read("tolerance_mm", o.tolerance_mm);
+  s.read("scan_spacing_mm", o.scan_spacing_mm);
+  s.read("sor_neighbours", o.sor_neighbours);
+  s.read("sor_std_ratio", o.sor_std_ratio);
+  s.read("sor_min_spacings", o.sor_min_spacings);
+  s.read("cluster_distance_mm", o.cluster_distance_mm);
+  s.read("cluster_spacings", o.cluster_spacings);
+  s.read("min_region_points", o.min_region_points);
+  s.read("min_region_area_mm2", o.min_region_area_mm2);
+  s.reject_unknown();
+}
+
+void read_contour(YamlSection s, pathfit::ContourOptions& o) {
+  s.read("mm_per_pixel", o.mm_per_pixel);
+  s.read("closing_radius_mm", o.closing_radius_mm);
+  s.read("margin_mm", o.margin_mm);
+  s.read("max_image_pixels", o.max_image_pixels);
+  s.read("min_points", o.min_points);
+  s.read("min_area_mm2", o.min_area_mm2);
+  s.read("min_area_fraction", o.min_area_fraction);
+  s.read("sample_spacing_mm", o.sample_spacing_mm);
+  s.read("smoothing_sigma_mm", o.smoothing_sigma_mm);
+  s.read("canny_low", o.canny_low);
+  s.read("canny_high", o.canny_high);
+  s.reject_unknown();
+}
+
+void read_lift(YamlSection s, pathfit::LiftOptions& o, bool& snap) {
+  s.read("root_band_mm", o.root_band_mm);
+  s.read("height_reach_mm", o.height_reach_mm);
+  s.read("height_window_mm", o.height_window_mm);
+  read_enum(s, "height_statistic", o.height_statistic,
+            {{"max", pathfit::HeightStatistic::max}, {"p95", pathfit::HeightStatistic::p95}}, "lift");
+  s.read("axial_smoothing_sigma_mm", o.axial_smoothing_sigma_mm);
+  s.read("plane_prior_points", o.plane_prior_points);
+  s.read("snap_to_reference", snap);
+  s.read("max_snap_mm", o.max_snap_mm);
+  s.read("snap_iterations", o.snap_iterations);
+  s.read("snap_tolerance_mm", o.snap_tolerance_mm);
+  s.read("min_normal_cosine", o.min_normal_cosine);
+  s.reject_unknown();
+}
+
+void read_split(YamlSection s, pathfit::SplitOptions& o) {
+  read_enum(s, "mode", o.mode,
+            {{"spacing", pathfit::SplitOptions::Mode::spacing}, {"count", pathfit::SplitOptions::Mode::count}}, "fit");
+  s.read("spacing_mm", o.spacing_mm);
+  s.read("count", o.count);
+  s.read("max_verification", o.max_verification);
+  s.reject_unknown();
+}
+
+void read_validation(YamlSection s, pathfit::ValidationOptions& o) {
+  s.read("samples_per_span", o.samples_per_span);
+  s.read("max_iterations", o.max_iterations);
+  s.read("tolerance_mm", o.tolerance_mm);
+  s.read("cosine_tolerance", o.cosine_tolerance);
+  s.reject_unknown();
+}
+
+void read_output(YamlSection s, OutputOptions& o) {
+  s.read("image_mm_per_pixel", o.image_mm_per_pixel);
+  s.read("write_images", o.write_images);
+  s.reject_unknown();
+}
+
+}  // namespace
+
+PipelineOptions parse_options(const std::string& yaml_text, const std::string& source_name) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml_text);
+  } catch (const YAML::Exception& e) {
+    throw Error(source_name + ": not valid YAML: " + e.what());
+  }
+  PipelineOptions options;
+  YamlSection top(root, source_name);
+  read_reference(top.section("reference"), options.reference);
+  read_registration(top.section("registration"), options.registration);
+  read_surface(top.section("surface"), options.surface);
+  read_segmentation(top.section("segmentation"), options.segmentation);
+  read_contour(top.section("contour"), options.contour);
+  read_lift(top.section("lift"), options.lift, options.snap_contour_to_reference);
+  read_split(top.section("fit"), options.split);
+  read_validation(top.section("validation"), options.validation);
+  read_output(top.section("output"), options.output);
+  top.reject_unknown();
+  return options;
+}
+
+PipelineOptions load_options(const std::filesystem::path& yaml_file) {
+  std::ifstream in(yaml_file);
+  require(bool(in), yaml_file.string() + ": cannot open the configuration file");
+  std::ostringstream text;
+  text << in.rdbuf();
+  return parse_options(text.str(), yaml_file.string());
+}
+
+void validate(const PipelineOptions& options) {
+  const auto& r = options.reference;
+  require(r.part_axis.allFinite() && r.part_axis.norm() > 1e-9,
+          "reference.part_axis: must be a non-zero direction [x, y, z] in the reference frame");
+  require(r.mesh_sample_points >= 1000 && r.mesh_sample_points <= 20000000,
+          "reference.mesh_sample_points: " + std::to_string(r.mesh_sample_points) + " is outside 1000..20000000");
+  require(r.normal_neighbours >= 3 && r.normal_neighbours <= 200,
+          "reference.normal_neighbours: " + std::to_string(r.normal_neighbours) + " is outside 3..200");
+  require(options.output.image_mm_per_pixel > 0 && options.output.image_mm_per_pixel <= 100,
+          "output.image_mm_per_pixel: " + std::to_string(options.output.image_mm_per_pixel) +
+              " mm/pixel is outside (0, 100]");
+  registration::validate(options.registration);
+  segmentation::validate(options.segmentation);
+  require(options.surface.plane_neighbours >= 3, "surface.plane_neighbours: needs at least 3 points for a plane");
+  require(options.contour.mm_per_pixel > 0, "contour.mm_per_pixel: must be > 0 mm/pixel");
+}
+
+}  // namespace deflash::pipeline

@@ -1,0 +1,74 @@
+#pragma once
+// Reading one mapping of the configuration file: every key must be known (a misspelt key is an error,
+// not a silently ignored setting), and every value is checked for its type as it is read.
+#include <set>
+#include <string>
+
+#include <Eigen/Core>
+#include <yaml-cpp/yaml.h>
+
+#include "deflash/core/error.hpp"
+
+namespace deflash::pipeline::detail {
+
+class YamlSection {
+ public:
+  YamlSection(const YAML::Node& node, std::string path) : node_(node), path_(std::move(path)) {
+    require(!node_ || node_.IsNull() || node_.IsMap(), path_ + ": expected a mapping of settings");
+  }
+
+  // Reads `key` into value when present; throws naming the key and what was expected.
+  template <typename T>
+  void read(const std::string& key, T& value) {
+    seen_.insert(key);
+    if (!node_ || !node_.IsMap() || !node_[key]) return;
+    try {
+      value = node_[key].as<T>();
+    } catch (const YAML::Exception&) {
+      throw Error(path_ + "." + key + ": expected " + expected<T>() + ", got '" + YAML::Dump(node_[key]) + "'");
+    }
+  }
+
+  void read_vector(const std::string& key, Eigen::Vector3d& value) {
+    seen_.insert(key);
+    if (!node_ || !node_.IsMap() || !node_[key]) return;
+    const YAML::Node list = node_[key];
+    require(list.IsSequence() && list.size() == 3, path_ + "." + key + ": expected a list of 3 numbers [x, y, z]");
+    for (std::size_t i = 0; i < 3; ++i) {
+      try {
+        value[Eigen::Index(i)] = list[i].as<double>();
+      } catch (const YAML::Exception&) {
+        throw Error(path_ + "." + key + ": expected a list of 3 numbers [x, y, z]");
+      }
+    }
+  }
+
+  YamlSection section(const std::string& key) {
+    seen_.insert(key);
+    return YamlSection(node_ && node_.IsMap() ? node_[key] : YAML::Node(), path_ + "." + key);
+  }
+
+  // Call after reading: a key nobody asked for is a typo or a setting of another version.
+  void reject_unknown() const {
+    if (!node_ || !node_.IsMap()) return;
+    for (const auto& entry : node_) {
+      const std::string key = entry.first.as<std::string>();
+      require(seen_.count(key) != 0, path_ + "." + key + ": unknown setting (see docs/configuration.md)");
+    }
+  }
+
+ private:
+  template <typename T>
+  static const char* expected() {
+    if constexpr (std::is_same_v<T, bool>) return "true or false";
+    else if constexpr (std::is_integral_v<T>) return "an integer";
+    else if constexpr (std::is_floating_point_v<T>) return "a number";
+    else return "a string";
+  }
+
+  YAML::Node node_;
+  std::string path_;
+  std::set<std::string> seen_;
+};
+
+}  // namespace deflash::pipeline::detail

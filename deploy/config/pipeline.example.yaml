@@ -1,0 +1,98 @@
+# deflash pipeline settings: every key, with its default. Copy the file, keep only what you change, and
+# pass it with `deflash run --config FILE`. An unknown or misspelt key is an error. Lengths in mm.
+# 0 means "auto": derived from the part's size or the scan's point spacing, so one file suits many parts.
+
+reference:
+  part_axis: [0, 0, 1]        # the part's axis in the reference (CAD) frame: the body is projected along it
+  mesh_sample_points: 200000  # a mesh reference is sampled into this many points for registration
+  mesh_sample_seed: 1
+  normal_neighbours: 12       # a point reference without nx/ny/nz gets PCA normals from this many neighbours
+
+registration:
+  sampling:
+    coarse_voxel_mm: 0        # features and RANSAC; auto: reference diagonal / 40
+    fine_voxel_mm: 0          # scan sample of the ICP levels; auto: reference diagonal / 150
+    target_voxel_mm: 0        # ICP target thinning; auto: fine voxel / 2.5; negative: keep every point
+    normal_neighbours: 12
+    feature_radius_mm: 0      # FPFH support; auto: 5 x coarse voxel
+    feature_max_neighbours: 100
+  matching:
+    mutual_filter: true
+    min_mutual_correspondences: 100
+  ransac:
+    max_iterations: 100000
+    confidence: 0.999
+    distance_mm: 0            # inlier threshold; auto: 1.5 x coarse voxel
+    edge_length_similarity: 0.9
+    min_edge_length_voxels: 2.0
+    rescore_hypotheses: 8
+    seed: 42
+  icp:
+    method: point_to_plane    # or point_to_point
+    kernel: tukey             # none, huber or tukey
+    kernel_scale_mm: 0        # auto: from the median absolute residual
+    max_iterations: 30        # per level
+    relative_rmse_change: 1.0e-6
+    level_distances_mm: []    # per level, coarse to fine; empty: auto
+    intermediate_max_points: 5000
+  gate:                       # below/above these the job fails and no path is made
+    min_fitness: 0.85
+    max_inlier_rmse_mm: 0.2
+
+surface:                      # a point reference: the local plane each distance is measured to
+  plane_neighbours: 6
+  normal: plane_fit           # or pca (normal from normal_neighbours)
+  normal_neighbours: 20
+
+segmentation:
+  tolerance_mm: 0.1           # farther outside the reference surface than this: flash candidate
+  scan_spacing_mm: 0          # auto: estimated from the scan
+  sor_neighbours: 8           # statistical outlier removal (0: off)
+  sor_std_ratio: 2.0
+  sor_min_spacings: 3.0
+  cluster_distance_mm: 0      # auto: cluster_spacings x scan spacing
+  cluster_spacings: 3.0
+  min_region_points: 0        # auto: min_region_area_mm2 / spacing^2
+  min_region_area_mm2: 1.0
+
+contour:
+  mm_per_pixel: 0.2
+  closing_radius_mm: 0.6
+  margin_mm: 0
+  max_image_pixels: 67108864
+  min_points: 100
+  min_area_mm2: 25
+  min_area_fraction: 0.5
+  sample_spacing_mm: 0.25
+  smoothing_sigma_mm: 0.3
+  canny_low: 50
+  canny_high: 150
+
+lift:
+  root_band_mm: 1.0
+  height_reach_mm: 20.0
+  height_window_mm: 2.0
+  height_statistic: p95       # or max
+  axial_smoothing_sigma_mm: 3.0
+  plane_prior_points: 1.0
+  snap_to_reference: true     # move the contour onto the registered reference surface
+  max_snap_mm: 0              # auto: 4 raster pixels
+  snap_iterations: 8
+  snap_tolerance_mm: 1.0e-4
+  min_normal_cosine: 0.2
+
+fit:
+  mode: spacing               # or count
+  spacing_mm: 0               # auto: contour length / 150, within 1..5 mm
+  count: 0
+  max_verification: 0         # 0: one verification point between each pair of fitting points
+
+validation:
+  samples_per_span: 8
+  max_iterations: 30
+  tolerance_mm: 1.0e-9
+  cosine_tolerance: 1.0e-10
+
+output:
+  image_mm_per_pixel: 0.2
+  write_images: true

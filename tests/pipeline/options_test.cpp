@@ -1,0 +1,87 @@
+// The configuration file: overrides, and the errors a person gets for a wrong one.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+
+#include "deflash/core/error.hpp"
+#include "deflash/pipeline/options.hpp"
+
+namespace deflash::pipeline {
+namespace {
+
+std::string error_of(const std::string& yaml) {
+  try {
+    validate(parse_options(yaml, "cell.yaml"));
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Options, FileOverridesOnlyWhatItNames) {
+  const PipelineOptions defaults;
+  const PipelineOptions o = parse_options(R"(
+reference: {part_axis: [0, 1, 0]}
+segmentation: {tolerance_mm: 0.25}
+registration:
+  icp: {method: point_to_point}
+  gate: {min_fitness: 0.9}
+fit: {mode: count, count: 80}
+)",
+                                          "cell.yaml");
+  EXPECT_EQ(o.reference.part_axis, Eigen::Vector3d(0, 1, 0));
+  EXPECT_DOUBLE_EQ(o.segmentation.tolerance_mm, 0.25);
+  EXPECT_EQ(o.registration.fine.icp.method, registration::IcpMethod::PointToPoint);
+  EXPECT_DOUBLE_EQ(o.registration.gate.min_fitness, 0.9);
+  EXPECT_EQ(o.split.mode, pathfit::SplitOptions::Mode::count);
+  EXPECT_EQ(o.split.count, 80u);
+  EXPECT_DOUBLE_EQ(o.registration.gate.max_inlier_rmse_mm, defaults.registration.gate.max_inlier_rmse_mm);
+  EXPECT_DOUBLE_EQ(o.contour.mm_per_pixel, defaults.contour.mm_per_pixel);
+  EXPECT_NO_THROW(validate(o));
+}
+
+TEST(Options, WrongFilesAreNamedPrecisely) {
+  EXPECT_NE(error_of("segmentation: {tolerence_mm: 0.2}").find("cell.yaml.segmentation.tolerence_mm: unknown setting"),
+            std::string::npos);
+  EXPECT_NE(error_of("segmentation: {tolerance_mm: thick}").find("tolerance_mm: expected a number"), std::string::npos);
+  EXPECT_NE(error_of("registration: {icp: {method: magic}}").find("'magic' is not one of point_to_plane, point_to_point"),
+            std::string::npos);
+  EXPECT_NE(error_of("reference: {part_axis: [0, 0]}").find("part_axis"), std::string::npos);
+  EXPECT_NE(error_of("reference: {part_axis: [0, 0, 0]}").find("non-zero"), std::string::npos);
+  EXPECT_NE(error_of("segmentation: {tolerance_mm: -1}").find("tolerance_mm"), std::string::npos);
+  EXPECT_NE(error_of("[1, 2").find("not valid YAML"), std::string::npos);
+  EXPECT_EQ(error_of(""), "");
+}
+
+}  // namespace
+}  // namespace deflash::pipeline
+
+namespace deflash::pipeline {
+namespace {
+
+// The shipped example lists every key with its default: it must parse, and give exactly the defaults.
+TEST(Options, ShippedExampleIsCompleteAndEqualsTheDefaults) {
+  const char* root = std::getenv("DEFLASH_SOURCE_DIR");
+  ASSERT_NE(root, nullptr);
+  const PipelineOptions o = load_options(std::filesystem::path(root) / "deploy/config/pipeline.example.yaml");
+  const PipelineOptions d;
+  EXPECT_NO_THROW(validate(o));
+  EXPECT_EQ(o.reference.part_axis, d.reference.part_axis);
+  EXPECT_EQ(o.reference.mesh_sample_points, d.reference.mesh_sample_points);
+  EXPECT_EQ(o.registration.ransac.max_iterations, d.registration.ransac.max_iterations);
+  EXPECT_EQ(o.registration.ransac.seed, d.registration.ransac.seed);
+  EXPECT_DOUBLE_EQ(o.registration.gate.min_fitness, d.registration.gate.min_fitness);
+  EXPECT_DOUBLE_EQ(o.registration.gate.max_inlier_rmse_mm, d.registration.gate.max_inlier_rmse_mm);
+  EXPECT_EQ(o.registration.fine.icp.max_iterations, d.registration.fine.icp.max_iterations);
+  EXPECT_DOUBLE_EQ(o.segmentation.tolerance_mm, d.segmentation.tolerance_mm);
+  EXPECT_EQ(o.surface.plane_neighbours, d.surface.plane_neighbours);
+  EXPECT_DOUBLE_EQ(o.contour.mm_per_pixel, d.contour.mm_per_pixel);
+  EXPECT_DOUBLE_EQ(o.contour.closing_radius_mm, d.contour.closing_radius_mm);
+  EXPECT_DOUBLE_EQ(o.lift.root_band_mm, d.lift.root_band_mm);
+  EXPECT_EQ(o.split.mode, d.split.mode);
+  EXPECT_EQ(o.validation.max_iterations, d.validation.max_iterations);
+}
+
+}  // namespace
+}  // namespace deflash::pipeline
