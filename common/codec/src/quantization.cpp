@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "deflash/core/error.hpp"
+#include "deflash/core/format.hpp"
 
 namespace deflash::codec::detail {
 namespace {
@@ -24,13 +25,6 @@ double half_ulp(double z) {
   int exponent = 0;
   std::frexp(z, &exponent);  // z = m * 2^exponent, 0.5 <= m < 1
   return std::max(std::ldexp(1.0, exponent - 25), std::ldexp(1.0, -150));
-}
-
-std::string number(double value) {
-  std::ostringstream out;
-  out.precision(6);
-  out << value;
-  return out.str();
 }
 
 }  // namespace
@@ -112,12 +106,12 @@ RangePlan plan_range(double extent, double max_abs_origin, double component_budg
   const float narrowest = snap_up_for_draco_options(extent);
   // Half a step is the error of a perfect quantizer: if that alone needs more than 30 bits, say so first.
   if (double(narrowest) / (2 * draco_max_quantized(kMaxBits)) > component_budget)
-    throw Error(what + ": a maximum error of " + number(stated_bound) + " over an extent of " + number(extent) +
+    throw Error(what + ": a maximum error of " + format_number(stated_bound) + " over an extent of " + format_number(extent) +
                 " needs more than " + std::to_string(kMaxBits) + " quantization bits (Draco's limit)");
   // Even a perfect quantizer has to store the result as a float32 at these coordinates.
   if (half_ulp(max_abs_origin + extent) >= component_budget)
-    throw Error(what + ": a maximum error of " + number(stated_bound) + " cannot be guaranteed at coordinates up to " +
-                number(max_abs_origin + extent) + ": float32 resolution alone is coarser there");
+    throw Error(what + ": a maximum error of " + format_number(stated_bound) + " cannot be guaranteed at coordinates up to " +
+                format_number(max_abs_origin + extent) + ": float32 resolution alone is coarser there");
   // The fewest bits are those for which the smallest range spanning the extent already meets the budget.
   for (int bits = 1; bits <= kMaxBits; ++bits) {
     const double m = draco_max_quantized(bits);
@@ -139,8 +133,8 @@ RangePlan plan_range(double extent, double max_abs_origin, double component_budg
     }
     return {bits, fits, component_error_bound(fits, bits, max_abs_origin)};
   }
-  throw Error(what + ": a maximum error of " + number(stated_bound) + " cannot be guaranteed over an extent of " +
-              number(extent) + " at coordinates up to " + number(max_abs_origin + extent) +
+  throw Error(what + ": a maximum error of " + format_number(stated_bound) + " cannot be guaranteed over an extent of " +
+              format_number(extent) + " at coordinates up to " + format_number(max_abs_origin + extent) +
               ": Draco's float32 quantization arithmetic rounds by more than that at any bit count");
 }
 
@@ -152,7 +146,7 @@ QuantizationGrid plan_quantization(const double* min, const double* max, int com
   for (int c = 0; c < components; ++c) {
     grid.origin[c] = snap_down_for_draco_options(min[c]);
     if (!survives_draco_options(grid.origin[c]))
-      throw Error(what + ": the quantization origin " + number(grid.origin[c]) +
+      throw Error(what + ": the quantization origin " + format_number(grid.origin[c]) +
                   " does not survive Draco's text options in the current C locale");
     // The 1e-12 keeps the rounding of this double difference from putting the maximum past the range.
     extent = std::max(extent, (max[c] - double(grid.origin[c])) * (1 + 1e-12));
@@ -163,7 +157,7 @@ QuantizationGrid plan_quantization(const double* min, const double* max, int com
   const double spread = std::sqrt(double(components));
   const RangePlan plan = plan_range(extent, max_abs_origin, max_error / spread * (1 - 1e-12), max_error, what);
   if (!survives_draco_options(plan.range))
-    throw Error(what + ": the quantization range " + number(plan.range) +
+    throw Error(what + ": the quantization range " + format_number(plan.range) +
                 " does not survive Draco's text options in the current C locale");
   grid.bits = plan.bits;
   grid.range = plan.range;

@@ -6,31 +6,26 @@
 #include <string>
 
 #include "deflash/core/error.hpp"
+#include "deflash/core/format.hpp"
 #include "deflash/geometry/kd_tree.hpp"
 #include "deflash/geometry/parallel.hpp"
 
 namespace deflash::pathfit {
 namespace {
 
-std::string num(double value) {
-  std::ostringstream s;
-  s << value;
-  return s.str();
-}
-
 void check(const LiftOptions& o) {
-  require(o.root_band_mm > 0, "lift_contour: root_band_mm = " + num(o.root_band_mm) + " mm must be > 0");
-  require(o.height_reach_mm >= o.root_band_mm, "lift_contour: height_reach_mm = " + num(o.height_reach_mm) +
-                                                   " mm must be >= root_band_mm = " + num(o.root_band_mm) + " mm");
-  require(o.height_window_mm >= 0, "lift_contour: height_window_mm = " + num(o.height_window_mm) + " mm must be >= 0");
+  require(o.root_band_mm > 0, "lift_contour: root_band_mm = " + format_number(o.root_band_mm) + " mm must be > 0");
+  require(o.height_reach_mm >= o.root_band_mm, "lift_contour: height_reach_mm = " + format_number(o.height_reach_mm) +
+                                                   " mm must be >= root_band_mm = " + format_number(o.root_band_mm) + " mm");
+  require(o.height_window_mm >= 0, "lift_contour: height_window_mm = " + format_number(o.height_window_mm) + " mm must be >= 0");
   require(o.axial_smoothing_sigma_mm > 0,
-          "lift_contour: axial_smoothing_sigma_mm = " + num(o.axial_smoothing_sigma_mm) + " mm must be > 0");
-  require(o.plane_prior_points > 0, "lift_contour: plane_prior_points = " + num(o.plane_prior_points) + " must be > 0");
-  require(o.max_snap_mm >= 0, "lift_contour: max_snap_mm = " + num(o.max_snap_mm) + " mm must be >= 0");
+          "lift_contour: axial_smoothing_sigma_mm = " + format_number(o.axial_smoothing_sigma_mm) + " mm must be > 0");
+  require(o.plane_prior_points > 0, "lift_contour: plane_prior_points = " + format_number(o.plane_prior_points) + " must be > 0");
+  require(o.max_snap_mm >= 0, "lift_contour: max_snap_mm = " + format_number(o.max_snap_mm) + " mm must be >= 0");
   require(o.snap_iterations >= 1, "lift_contour: snap_iterations = " + std::to_string(o.snap_iterations) + " must be >= 1");
-  require(o.snap_tolerance_mm > 0, "lift_contour: snap_tolerance_mm = " + num(o.snap_tolerance_mm) + " mm must be > 0");
+  require(o.snap_tolerance_mm > 0, "lift_contour: snap_tolerance_mm = " + format_number(o.snap_tolerance_mm) + " mm must be > 0");
   require(o.min_normal_cosine > 0 && o.min_normal_cosine < 1,
-          "lift_contour: min_normal_cosine = " + num(o.min_normal_cosine) + " must be in (0, 1)");
+          "lift_contour: min_normal_cosine = " + format_number(o.min_normal_cosine) + " must be in (0, 1)");
 }
 
 }  // namespace
@@ -51,7 +46,7 @@ LiftedContour lift_contour(const Contour& contour, const ProjectionFrame& frame,
   out.parting_plane_scan = geometry::fit_plane(flash.data(), flash.size());
   const double n_axis = out.parting_plane_scan.normal.dot(frame.axis);
   require(std::abs(n_axis) > 0.1, "lift_contour: the plane fitted through the flash is nearly parallel to the part axis "
-                                  "(|normal . axis| = " + num(std::abs(n_axis)) + "): flash and axis do not match");
+                                  "(|normal . axis| = " + format_number(std::abs(n_axis)) + "): flash and axis do not match");
   const auto& plane = out.parting_plane_scan;
   auto plane_axial = [&](const Eigen::Vector2d& uv) {
     // Solve normal . (origin + u U + v V + a A - point) = 0 for a.

@@ -7,16 +7,11 @@
 #include <string>
 
 #include "deflash/core/error.hpp"
+#include "deflash/core/format.hpp"
 #include "deflash/geometry/parallel.hpp"
 
 namespace deflash::pathfit {
 namespace {
-
-std::string num(double value) {
-  std::ostringstream s;
-  s << value;
-  return s.str();
-}
 
 // Index of the contour point whose arc length is nearest to s (arc lengths increasing, s in [0, length)).
 std::size_t nearest_by_arc(const std::vector<double>& arc, double length, double s) {
@@ -41,7 +36,7 @@ FitSplit split_fitting_verification(const LiftedContour& c, const SplitOptions& 
     count = o.count;
   } else {
     require(o.spacing_mm >= 0 && std::isfinite(o.spacing_mm),
-            "split_fitting_verification: spacing_mm = " + num(o.spacing_mm) + " mm must be >= 0 (0 = auto)");
+            "split_fitting_verification: spacing_mm = " + format_number(o.spacing_mm) + " mm must be >= 0 (0 = auto)");
     // Auto: about 150 points around the part, but never closer than 1 mm nor farther than 5 mm apart.
     const double spacing = o.spacing_mm > 0 ? o.spacing_mm : std::clamp(c.length_mm / 150.0, 1.0, 5.0);
     count = std::max<std::size_t>(4, static_cast<std::size_t>(std::llround(c.length_mm / spacing)));

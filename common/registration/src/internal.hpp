@@ -43,7 +43,6 @@ IcpResult icp(const std::vector<Point3f>& source, const geometry::KdTree& target
               const IcpOptions& options, bool evaluate_final_pose);
 
 std::string format_mm(double value_mm, int decimals = 3);  // "0.125 mm"
-std::string format_number(double value, int decimals = 3);
 
 class Stopwatch {
  public:

@@ -3,12 +3,13 @@
 
 #include "deflash/core/error.hpp"
 #include "deflash/registration/registration.hpp"
+#include "deflash/core/format.hpp"
 #include "internal.hpp"
 
 namespace deflash::registration {
 namespace {
 
-std::string value(double v) { return detail::format_number(v, 6); }
+std::string value(double v) { return format_fixed(v, 6); }
 
 void require_option(bool ok, const std::string& name, const std::string& got, const std::string& rule) {
   require(ok, "registration options: " + name + " = " + got + " " + rule);

@@ -10,6 +10,7 @@
 #include "deflash/geometry/geometry.hpp"
 #include "deflash/geometry/parallel.hpp"
 #include "deflash/registration/registration.hpp"
+#include "deflash/core/format.hpp"
 #include "internal.hpp"
 
 namespace deflash::registration {
@@ -83,7 +84,7 @@ CoarseResult ransac_on_correspondences(const std::vector<Point3f>& reference_poi
                                        double min_edge_length_mm) {
   require(options.distance_mm > 0 && std::isfinite(options.distance_mm),
           "RANSAC: distance_mm must be resolved to a positive distance in mm (got " +
-              detail::format_number(options.distance_mm, 6) + ")");
+              format_fixed(options.distance_mm, 6) + ")");
   require(options.max_iterations >= 1 && options.confidence > 0 && options.confidence < 1 &&
               options.edge_length_similarity > 0 && options.edge_length_similarity < 1 && options.rescore_hypotheses >= 1,
           "RANSAC: invalid options (see registration::validate)");

@@ -6,13 +6,13 @@
 
 #include "deflash/core/error.hpp"
 #include "deflash/geometry/parallel.hpp"
+#include "deflash/core/format.hpp"
 #include "internal.hpp"
 
 namespace deflash::registration {
 namespace {
 
 using detail::format_mm;
-using detail::format_number;
 
 // Below these the descriptors and the RANSAC statistics stop meaning anything.
 constexpr std::size_t kMinInputPoints = 50;
@@ -47,8 +47,8 @@ double diagonal_of(const std::vector<Point3f>& points) {
 void require_same(double requested, double prepared, const std::string& name) {
   if (requested == 0) return;  // auto: whatever the reference resolved
   require(std::abs(requested - prepared) <= 1e-9 * std::max(1.0, std::abs(prepared)),
-          "registration: options " + name + " = " + format_number(requested, 6) + " differs from the " +
-              format_number(prepared, 6) + " the reference was prepared with; prepare it with the same options");
+          "registration: options " + name + " = " + format_fixed(requested, 6) + " differs from the " +
+              format_fixed(prepared, 6) + " the reference was prepared with; prepare it with the same options");
 }
 
 std::vector<Point3f> strided(const std::vector<Point3f>& points, std::size_t max_points) {
@@ -234,8 +234,8 @@ RegistrationResult register_to_scan(const PreparedReference& reference, const st
   // 5. Gate: a wrong part or a bad scan must never reach path planning.
   const GateOptions& gate = options.gate;
   if (result.fine.fitness < gate.min_fitness) {
-    result.rejection_reason = rejection("fitness " + format_number(result.fine.fitness, 3) + " below the minimum " +
-                                        format_number(gate.min_fitness, 3) + " (fraction of scan points within " +
+    result.rejection_reason = rejection("fitness " + format_fixed(result.fine.fitness, 3) + " below the minimum " +
+                                        format_fixed(gate.min_fitness, 3) + " (fraction of scan points within " +
                                         format_mm(levels.back()) + " of the reference) — wrong part or bad scan?");
   } else if (result.fine.inlier_rmse_mm > gate.max_inlier_rmse_mm) {
     result.rejection_reason =

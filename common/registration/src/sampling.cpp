@@ -7,6 +7,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "deflash/core/error.hpp"
+#include "deflash/core/format.hpp"
 #include "deflash/geometry/geometry.hpp"
 #include "deflash/geometry/parallel.hpp"
 #include "internal.hpp"
@@ -73,12 +74,6 @@ double median_spacing(const geometry::KdTree& tree, std::size_t samples) {
   return d[d.size() / 2];
 }
 
-std::string format_number(double value, int decimals) {
-  char buffer[64];
-  std::snprintf(buffer, sizeof buffer, "%.*f", decimals, value);
-  return buffer;
-}
-
-std::string format_mm(double value_mm, int decimals) { return format_number(value_mm, decimals) + " mm"; }
+std::string format_mm(double value_mm, int decimals) { return format_fixed(value_mm, decimals) + " mm"; }
 
 }  // namespace deflash::registration::detail

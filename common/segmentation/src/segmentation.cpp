@@ -8,6 +8,7 @@
 #include <string>
 
 #include "deflash/core/error.hpp"
+#include "deflash/core/format.hpp"
 #include "deflash/geometry/geometry.hpp"
 #include "deflash/geometry/kd_tree.hpp"
 #include "deflash/geometry/parallel.hpp"
@@ -15,16 +16,10 @@
 namespace deflash::segmentation {
 namespace {
 
-std::string number(double v) {
-  std::ostringstream s;
-  s << v;
-  return s.str();
-}
-
 void require_finite_positive(double value, const char* name, const char* unit, bool zero_allowed) {
   require(std::isfinite(value) && (value > 0 || (zero_allowed && value == 0)),
           std::string("segmentation option ") + name + " must be " + (zero_allowed ? "0 (auto) or " : "") +
-              "a positive number of " + unit + ", got " + number(value));
+              "a positive number of " + unit + ", got " + format_number(value));
 }
 
 // splitmix64: a well-mixed hash of the point index, so the spacing subsample does not line up with the
@@ -61,16 +56,16 @@ struct DisjointSets {
 
 void validate(const SegmentationOptions& o) {
   require(std::isfinite(o.tolerance_mm) && o.tolerance_mm >= 0,
-          "segmentation option tolerance_mm must be a non-negative number of mm, got " + number(o.tolerance_mm));
+          "segmentation option tolerance_mm must be a non-negative number of mm, got " + format_number(o.tolerance_mm));
   require_finite_positive(o.scan_spacing_mm, "scan_spacing_mm", "mm", true);
   require(o.sor_neighbours <= 256,
           "segmentation option sor_neighbours must be 0 (off) to 256, got " + std::to_string(o.sor_neighbours));
   require(std::isfinite(o.sor_std_ratio) && o.sor_std_ratio >= 0,
           "segmentation option sor_std_ratio must be a non-negative number of standard deviations, got " +
-              number(o.sor_std_ratio));
+              format_number(o.sor_std_ratio));
   require(std::isfinite(o.sor_min_spacings) && o.sor_min_spacings >= 0,
           "segmentation option sor_min_spacings must be a non-negative number of scan spacings, got " +
-              number(o.sor_min_spacings));
+              format_number(o.sor_min_spacings));
   require_finite_positive(o.cluster_distance_mm, "cluster_distance_mm", "mm", true);
   require_finite_positive(o.cluster_spacings, "cluster_spacings", "scan spacings", false);
   require_finite_positive(o.min_region_area_mm2, "min_region_area_mm2", "mm^2", false);
