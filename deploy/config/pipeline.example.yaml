@@ -11,8 +11,8 @@ reference:
 registration:
   sampling:
     coarse_voxel_mm: 0        # features and RANSAC; auto: reference diagonal / 40
-    fine_voxel_mm: 0          # scan sample of the ICP levels; auto: reference diagonal / 150
-    target_voxel_mm: 0        # ICP target thinning; auto: fine voxel / 2.5; negative: keep every point
+    fine_voxel_mm: 0          # scan sample of the ICP levels; auto: reference diagonal / 120
+    target_voxel_mm: 0        # ICP target thinning; auto: fine voxel / 2; negative: keep every point
     normal_neighbours: 12
     feature_radius_mm: 0      # FPFH support; auto: 5 x coarse voxel
     feature_max_neighbours: 100
@@ -31,10 +31,13 @@ registration:
     method: point_to_plane    # or point_to_point
     kernel: tukey             # none, huber or tukey
     kernel_scale_mm: 0        # auto: from the median absolute residual
+    initial_kernel_scale_mm: 0  # where the kernel's annealing starts; 0: the correspondence distance
+    min_step_mm: 1.0e-5       # converged when a step moves less than this
     max_iterations: 30        # per level
     relative_rmse_change: 1.0e-6
     level_distances_mm: []    # per level, coarse to fine; empty: auto
     intermediate_max_points: 5000
+    final_max_points: 15000
   gate:                       # below/above these the job fails and no path is made
     min_fitness: 0.85
     max_inlier_rmse_mm: 0.2
@@ -43,6 +46,7 @@ surface:                      # a point reference: the local plane each distance
   plane_neighbours: 6
   normal: plane_fit           # or pca (normal from normal_neighbours)
   normal_neighbours: 20
+  face_angle_deg: 30          # neighbours whose normal differs more from the nearest one's are left out (sharp edges)
 
 segmentation:
   tolerance_mm: 0.1           # farther outside the reference surface than this: flash candidate
@@ -62,7 +66,7 @@ contour:
   max_image_pixels: 67108864
   min_points: 100
   min_area_mm2: 25
-  min_area_fraction: 0.5
+  min_area_fraction: 0.8
   sample_spacing_mm: 0.25
   smoothing_sigma_mm: 0.3
   canny_low: 50

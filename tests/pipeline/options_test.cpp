@@ -81,6 +81,15 @@ TEST(Options, ShippedExampleIsCompleteAndEqualsTheDefaults) {
   EXPECT_DOUBLE_EQ(o.lift.root_band_mm, d.lift.root_band_mm);
   EXPECT_EQ(o.split.mode, d.split.mode);
   EXPECT_EQ(o.validation.max_iterations, d.validation.max_iterations);
+  EXPECT_DOUBLE_EQ(o.contour.min_area_fraction, d.contour.min_area_fraction);
+  EXPECT_DOUBLE_EQ(o.contour.sample_spacing_mm, d.contour.sample_spacing_mm);
+  EXPECT_EQ(o.registration.fine.final_max_points, d.registration.fine.final_max_points);
+  EXPECT_EQ(o.registration.fine.intermediate_max_points, d.registration.fine.intermediate_max_points);
+  EXPECT_DOUBLE_EQ(o.registration.fine.icp.min_step_mm, d.registration.fine.icp.min_step_mm);
+  EXPECT_DOUBLE_EQ(o.surface.face_angle_deg, d.surface.face_angle_deg);
+  EXPECT_DOUBLE_EQ(o.segmentation.sor_std_ratio, d.segmentation.sor_std_ratio);
+  EXPECT_DOUBLE_EQ(o.lift.axial_smoothing_sigma_mm, d.lift.axial_smoothing_sigma_mm);
+  EXPECT_DOUBLE_EQ(o.registration.ransac.edge_length_similarity, d.registration.ransac.edge_length_similarity);
 }
 
 }  // namespace

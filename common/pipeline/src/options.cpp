@@ -76,10 +76,13 @@ void read_registration(YamlSection s, registration::RegistrationOptions& o) {
                {"tukey", registration::RobustKernel::Tukey}},
               "registration.icp");
     t.read("kernel_scale_mm", o.fine.icp.kernel_scale_mm);
+    t.read("initial_kernel_scale_mm", o.fine.icp.initial_kernel_scale_mm);
+    t.read("min_step_mm", o.fine.icp.min_step_mm);
     t.read("max_iterations", o.fine.icp.max_iterations);
     t.read("relative_rmse_change", o.fine.icp.relative_rmse_change);
     t.read("level_distances_mm", o.fine.level_distances_mm);
     t.read("intermediate_max_points", o.fine.intermediate_max_points);
+    t.read("final_max_points", o.fine.final_max_points);
     t.reject_unknown();
   }
   {
@@ -97,6 +100,7 @@ void read_surface(YamlSection s, segmentation::PointCloudSurfaceOptions& o) {
             {{"plane_fit", segmentation::NormalEstimate::PlaneFit}, {"pca", segmentation::NormalEstimate::Pca}},
             "surface");
   s.read("normal_neighbours", o.normal_neighbours);
+  s.read("face_angle_deg", o.face_angle_deg);
   s.reject_unknown();
 }
 
