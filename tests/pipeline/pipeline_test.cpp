@@ -167,6 +167,24 @@ TEST(Pipeline, EmptyAndDegenerateScansFailClearly) {
   }
 }
 
+// Where no contour can be found (here: the outline is smaller than the configured smallest plausible part,
+// as for a scan that caught only a fragment), the run fails at the contour stage, says why, has no path,
+// and still reports registration and flash.
+TEST(Pipeline, NoContourEndsTheRunWithoutAPath) {
+  const synthetic::Casting casting = make_casting({"a", 61, CastingOptions::Shape::Random, CastingOptions::Visibility::Full, true});
+  PipelineOptions options = options_for_tests();
+  options.contour.min_area_mm2 = 1e6;
+  const Result result = run(*reference_of(casting, true, options), casting.scan, options);
+  EXPECT_FALSE(result.ok());
+  EXPECT_EQ(result.report.failed_stage, "contour");
+  EXPECT_NE(result.report.failure.find("area"), std::string::npos) << result.report.failure;
+  EXPECT_FALSE(result.report.path.has_value());
+  ASSERT_TRUE(result.report.registration.has_value());
+  EXPECT_TRUE(result.report.registration->accepted);
+  ASSERT_TRUE(result.report.flash.has_value());
+  EXPECT_GT(result.report.flash->points, 0u);
+}
+
 TEST(Pipeline, CleanCastingHasNoFlashAndNoPath) {
   CastingOptions clean;
   clean.seed = 51;
