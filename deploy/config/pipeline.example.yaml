@@ -79,6 +79,8 @@ lift:
   height_statistic: p95       # or max
   axial_smoothing_sigma_mm: 3.0
   plane_prior_points: 1.0
+  root_height: fin_midplane   # the middle of the fin's thickness (also from a one-sided view); or root_mean
+  midplane_reach_mm: 5.0
   snap_to_reference: true     # move the contour onto the registered reference surface
   max_snap_mm: 0              # auto: 4 raster pixels
   snap_iterations: 8

@@ -137,10 +137,11 @@ TEST(Path, HeightsAlongTheContourAndTheSpanWithoutFlash) {
       EXPECT_NEAR(lifted.flash_height_mm[i], truth, 0.3) << s;
       EXPECT_EQ(lifted.root_touched[i], 1) << s;
     }
-    // Axial coordinate: on the parting plane z = 0 everywhere (root flash is symmetric about it, and
-    // the span without flash follows the plane through all flash).
+    // Axial coordinate: on the parting plane z = 0 everywhere (the middle of the fin's extent, and the
+    // span without flash follows the plane moved there); the extent's 0.5 % / 99.5 % quantiles of noisy
+    // points make it a little less steady than a mean would be.
     const double z = (o.T_plate_to_scan.inverse() * lifted.points_scan[i]).z();
-    EXPECT_NEAR(z, 0, 0.01) << s;
+    EXPECT_NEAR(z, 0, 0.015) << s;
   }
   EXPECT_GT(in_gap, 50u);
   EXPECT_GT(checked, 200u);

@@ -28,6 +28,52 @@ void check(const LiftOptions& o) {
           "lift_contour: min_normal_cosine = " + format_number(o.min_normal_cosine) + " must be in (0, 1)");
 }
 
+// Per contour point with root flash: the middle of the fin's axial extent (residual to the plane) over
+// a window of two smoothing sigmas either side along the contour, times the root count (the weight the smoothing uses).
+template <typename PlaneAxial>
+void replace_with_fin_midplane(const LiftOptions& o, const Contour& contour, const std::vector<std::uint32_t>& owner,
+                               const std::vector<float>& distance, const std::vector<float>& axial,
+                               const PlaneAxial& plane_axial, double spacing, std::vector<double>& root_residual,
+                               const std::vector<double>& root_count) {
+  const std::size_t m = contour.points_uv.size();
+  std::vector<std::size_t> start(m + 1, 0);
+  for (std::size_t i = 0; i < owner.size(); ++i)
+    if (distance[i] <= o.midplane_reach_mm) ++start[owner[i] + 1];
+  for (std::size_t i = 0; i < m; ++i) start[i + 1] += start[i];
+  std::vector<float> residual(start[m]);
+  {
+    std::vector<std::size_t> fill(start.begin(), start.end() - 1);
+    for (std::size_t i = 0; i < owner.size(); ++i)
+      if (distance[i] <= o.midplane_reach_mm)
+        residual[fill[owner[i]]++] = static_cast<float>(axial[i] - plane_axial(contour.points_uv[owner[i]]));
+  }
+  const long lm = static_cast<long>(m);
+  // Two smoothing sigmas either side: enough fin edge points for steady quantiles.
+  const long half =
+      std::min<long>(static_cast<long>(std::ceil(2 * o.axial_smoothing_sigma_mm / spacing)), (lm - 1) / 2);
+  constexpr std::size_t kMinPoints = 20;  // fewer: the quantiles say nothing; keep the root mean
+  geometry::parallel_for(m, [&](std::size_t b, std::size_t e) {
+    std::vector<float> values;
+    for (std::size_t i = b; i < e; ++i) {
+      if (root_count[i] <= 0) continue;
+      values.clear();
+      for (long k = -half; k <= half; ++k) {
+        const auto j = static_cast<std::size_t>(((static_cast<long>(i) + k) % lm + lm) % lm);
+        values.insert(values.end(), residual.begin() + static_cast<std::ptrdiff_t>(start[j]),
+                      residual.begin() + static_cast<std::ptrdiff_t>(start[j + 1]));
+      }
+      if (values.size() < kMinPoints) continue;
+      auto at = [&](double q) {
+        const auto r = static_cast<std::ptrdiff_t>(q * static_cast<double>(values.size() - 1));
+        std::nth_element(values.begin(), values.begin() + r, values.end());
+        return double(values[static_cast<std::size_t>(r)]);
+      };
+      const double low = at(0.005), high = at(0.995);
+      root_residual[i] = 0.5 * (low + high) * root_count[i];
+    }
+  });
+}
+
 }  // namespace
 
 LiftedContour lift_contour(const Contour& contour, const ProjectionFrame& frame, const std::vector<Point3f>& flash,
@@ -86,16 +132,30 @@ LiftedContour lift_contour(const Contour& contour, const ProjectionFrame& frame,
   }
   for (std::size_t i = 0; i < m; ++i) start[i + 1] += start[i];
   out.flash_points_attributed = start[m];
+  const double spacing = contour.length_mm / static_cast<double>(m);
+  const long lm = static_cast<long>(m);
+  auto wrap = [lm](long i) { return static_cast<std::size_t>(((i % lm) + lm) % lm); };
+  if (o.root_height == RootHeight::fin_midplane) {
+    replace_with_fin_midplane(o, contour, owner, distance, axial, plane_axial, spacing, root_residual, root_count);
+    // The plane through all flash leans towards the faces that were scanned (the upper one in a view from
+    // above); move it to the fin's middle, so spans without flash follow the parting plane as well.
+    double residual_sum = 0, count_sum = 0;
+    for (std::size_t i = 0; i < m; ++i) {
+      residual_sum += root_residual[i];
+      count_sum += root_count[i];
+    }
+    if (count_sum > 0) {
+      const double shift = residual_sum / count_sum;
+      out.parting_plane_scan.point += shift * frame.axis;  // plane_axial() grows by exactly `shift`
+      for (std::size_t i = 0; i < m; ++i) root_residual[i] -= shift * root_count[i];
+    }
+  }
   std::vector<float> attributed(start[m]);
   {
     std::vector<std::size_t> fill(start.begin(), start.end() - 1);
     for (std::size_t i = 0; i < nf; ++i)
       if (distance[i] <= o.height_reach_mm) attributed[fill[owner[i]]++] = heights[i];
   }
-
-  const double spacing = contour.length_mm / static_cast<double>(m);
-  const long lm = static_cast<long>(m);
-  auto wrap = [lm](long i) { return static_cast<std::size_t>(((i % lm) + lm) % lm); };
 
   // Axial coordinate: plane + Gaussian-weighted mean residual of the root flash, regularised by the plane.
   const double sigma = o.axial_smoothing_sigma_mm / spacing;

@@ -140,6 +140,9 @@ void read_lift(YamlSection s, pathfit::LiftOptions& o, bool& snap) {
             {{"max", pathfit::HeightStatistic::max}, {"p95", pathfit::HeightStatistic::p95}}, "lift");
   s.read("axial_smoothing_sigma_mm", o.axial_smoothing_sigma_mm);
   s.read("plane_prior_points", o.plane_prior_points);
+  read_enum(s, "root_height", o.root_height,
+            {{"root_mean", pathfit::RootHeight::root_mean}, {"fin_midplane", pathfit::RootHeight::fin_midplane}}, "lift");
+  s.read("midplane_reach_mm", o.midplane_reach_mm);
   s.read("snap_to_reference", snap);
   s.read("max_snap_mm", o.max_snap_mm);
   s.read("snap_iterations", o.snap_iterations);

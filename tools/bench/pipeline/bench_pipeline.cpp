@@ -37,10 +37,12 @@ int main(int argc, char** argv) {
   app.add_option("--reference-points", reference_points);
   app.add_flag("--top-only", top_only, "Single view from the part's top");
   app.add_flag("--points-reference", points_reference, "Reference as the sampled point cloud instead of the mesh");
+  std::string config;
+  app.add_option("--config", config, "Pipeline configuration (YAML)");
   CLI11_PARSE(app, argc, argv);
 
   namespace pipeline = deflash::pipeline;
-  pipeline::PipelineOptions options;
+  pipeline::PipelineOptions options = config.empty() ? pipeline::PipelineOptions{} : pipeline::load_options(config);
   options.reference.mesh_sample_points = reference_points;
   std::printf("| seed | rot err ° | trans err mm | precision | recall | height MAE mm | path mean mm | E_rms mm | "
               "prepare ms | registration | segmentation | contour | fit+valid | total ms |\n"

@@ -17,6 +17,17 @@ namespace deflash::pathfit {
 
 enum class HeightStatistic { max, p95 };
 
+// Where across the fin's thickness the path runs.
+enum class RootHeight {
+  // The mean axial coordinate of the root flash: the fin's middle when both its faces are scanned, its
+  // upper root line when only one face is seen.
+  root_mean,
+  // The middle of the fin's axial extent near each contour point (2 % to 98 % of the flash points within
+  // midplane_reach_mm): the parting plane also from a one-sided view, where the fin's edge face shows its
+  // thickness. Needs the edge face to be scanned.
+  fin_midplane,
+};
+
 struct LiftOptions {
   // Each flash point belongs to its nearest contour point (in the projection). It touches the contour
   // (it is at the flash root) when it is at most root_band_mm from it.
@@ -31,6 +42,8 @@ struct LiftOptions {
   // no flash follow the plane and the transition is smooth).
   double axial_smoothing_sigma_mm = 3.0;
   double plane_prior_points = 1.0;
+  RootHeight root_height = RootHeight::fin_midplane;
+  double midplane_reach_mm = 5.0;  // fin_midplane: flash this close to the contour (in projection) counts
   // Snapping onto the body surface (when a closest-point function is given): along the in-plane normal,
   // at most max_snap_mm (0 = 4 raster pixels), Newton steps on the tangent plane until a step < snap_tolerance_mm.
   double max_snap_mm = 0;
