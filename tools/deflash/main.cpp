@@ -51,14 +51,12 @@ int run_command(const std::filesystem::path& reference_file, const std::filesyst
     deflash::PointCloud scan = pipeline::load_scan(scan_file);
     load_ms = ms_since(start);
     result = pipeline::run(*reference, std::move(scan), options);
-    result.report.reference_file = reference_file.string();
-    result.report.reference_kind = pipeline::info(*reference).kind;
-    result.report.reference_points = pipeline::info(*reference).points;
   } catch (const deflash::Error& e) {
     // Unreadable or unusable input files: there is no scan to report on, but the report still says why.
     result.report.status = "failed";
     result.report.failed_stage = "load";
     result.report.failure = e.what();
+    result.report.reference_file = reference_file.string();
     load_ms = ms_since(start);
   }
   result.report.scan_file = scan_file.string();

@@ -133,9 +133,14 @@ ReferenceHandle load_reference(const std::filesystem::path& file, const Pipeline
   const std::string label = file.string();
   if (ext == ".stl") return make_reference(io::read_stl(file), options, label);
   if (ext == ".ply") {
+    // One read decides: a PLY with faces is a mesh (zero-area faces carry no surface and are skipped by
+    // the sampling and the distance search), one without is a point reference.
     io::ReadResult read = io::read_ply(file);
-    if (!read.triangles.empty()) return make_reference(io::read_mesh(file), options, label);
-    return make_reference(read.cloud, options, label);
+    if (read.triangles.empty()) return make_reference(read.cloud, options, label);
+    TriangleMesh mesh;
+    mesh.vertices = std::move(read.cloud.points);
+    mesh.triangles = std::move(read.triangles);
+    return make_reference(mesh, options, label);
   }
   if (ext == ".pcd") return make_reference(io::read_pcd(file).cloud, options, label);
   throw Error(label + ": unknown reference format '" + ext + "' (expected .stl, .ply or .pcd)");
