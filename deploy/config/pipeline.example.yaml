@@ -97,7 +97,7 @@ validation:
   samples_per_span: 8
   max_iterations: 30
   tolerance_mm: 1.0e-9
-  cosine_tolerance: 1.0e-10
+  cosine_tolerance: 1.0e-8
 
 output:
   image_mm_per_pixel: 0.2

@@ -80,6 +80,25 @@ TEST_F(DeflashRun, WrongPartExitsOneWithTheReasonAndNoPath) {
   EXPECT_TRUE(report["path"].is_null());
 }
 
+// A directory reused for another casting holds only that casting's files: no earlier path next to a
+// failed report.
+TEST_F(DeflashRun, ReusedOutputDirectoryKeepsNothingOfTheEarlierRun) {
+  const auto out = file("out-reused");
+  ASSERT_EQ(run_deflash({"run", "--reference", file("part/reference.ply").string(), "--scan",
+                         file("part/scan.pcd").string(), "--out", out.string()},
+                        file("reused-1.log"), nullptr),
+            0);
+  ASSERT_TRUE(std::filesystem::exists(out / "path.png"));
+  ASSERT_EQ(run_deflash({"run", "--reference", file("part/reference.ply").string(), "--scan",
+                         file("other/scan.pcd").string(), "--out", out.string()},
+                        file("reused-2.log"), nullptr),
+            1);
+  EXPECT_FALSE(std::filesystem::exists(out / "path.png"));
+  EXPECT_FALSE(std::filesystem::exists(out / "flash.ply"));
+  std::ifstream in(out / "report.json");
+  EXPECT_EQ(nlohmann::json::parse(in)["status"], "failed");
+}
+
 TEST_F(DeflashRun, BadInputsAndConfigurationsAreNamed) {
   std::string output;
   {

@@ -90,6 +90,10 @@ TEST(Options, ShippedExampleIsCompleteAndEqualsTheDefaults) {
   EXPECT_DOUBLE_EQ(o.segmentation.sor_std_ratio, d.segmentation.sor_std_ratio);
   EXPECT_DOUBLE_EQ(o.lift.axial_smoothing_sigma_mm, d.lift.axial_smoothing_sigma_mm);
   EXPECT_DOUBLE_EQ(o.registration.ransac.edge_length_similarity, d.registration.ransac.edge_length_similarity);
+  EXPECT_DOUBLE_EQ(o.validation.cosine_tolerance, d.validation.cosine_tolerance);
+  EXPECT_DOUBLE_EQ(o.validation.tolerance_mm, d.validation.tolerance_mm);
+  EXPECT_EQ(o.lift.root_height, d.lift.root_height);
+  EXPECT_DOUBLE_EQ(o.lift.midplane_reach_mm, d.lift.midplane_reach_mm);
 }
 
 }  // namespace

@@ -2,7 +2,7 @@
 //
 //   deflash run --reference REF --scan SCAN --out DIR [--config FILE]
 //
-// Exit status: 0 path written; 1 the run failed (registration gate, no contour, bad input data: the
+// Exit status: 0 done (a path, or a report that there is no flash to grind); 1 the run failed (registration gate, no contour, bad input data: the
 // reason is printed and in DIR/report.json); 2 the command line or the configuration is wrong.
 #include <chrono>
 #include <cstdio>
@@ -51,7 +51,7 @@ int run_command(const std::filesystem::path& reference_file, const std::filesyst
     deflash::PointCloud scan = pipeline::load_scan(scan_file);
     load_ms = ms_since(start);
     result = pipeline::run(*reference, std::move(scan), options);
-  } catch (const deflash::Error& e) {
+  } catch (const std::exception& e) {
     // Unreadable or unusable input files: there is no scan to report on, but the report still says why.
     result.report.status = "failed";
     result.report.failed_stage = "load";
@@ -66,11 +66,12 @@ int run_command(const std::filesystem::path& reference_file, const std::filesyst
   try {
     const auto written = pipeline::write_outputs(result, out_dir, options);
     if (!quiet) std::cout << pipeline::summary(result.report, written);
-  } catch (const deflash::Error& e) {
-    std::cerr << "deflash run: writing outputs: " << e.what() << "\n";
+  } catch (const std::exception& e) {
+    std::cerr << "deflash run: writing outputs to " << out_dir << ": " << e.what() << "\n";
     return 1;
   }
   if (!result.ok()) {
+    // The summary (stdout) already gave the reason; stderr gets it too, for scripts that keep only that.
     std::cerr << "deflash run: FAILED at " << result.report.failed_stage << ": " << result.report.failure
               << "\nno path was produced\n";
     return 1;
@@ -92,7 +93,7 @@ int main(int argc, char** argv) {
   run->add_option("--scan", scan, "Scan of the casting: .ply or .pcd (organized or not), in mm")
       ->required()->check(CLI::ExistingFile);
   run->add_option("--out", out, "Output directory (report.json, flash.ply, heightmap.png, path.png)")->required();
-  run->add_option("--config", config, "YAML file overriding the defaults (see docs/configuration.md)")
+  run->add_option("--config", config, "YAML file overriding the defaults (every key: deploy/config/pipeline.example.yaml)")
       ->check(CLI::ExistingFile);
   run->add_flag("--quiet,-q", quiet, "Print nothing on success");
 

@@ -53,6 +53,9 @@ CastingScore score_casting(const synthetic::Casting& truth, const Eigen::Matrix4
   score.translation_error_mm = geometry::translation_difference_mm(truth.T_reference_to_scan, T_reference_to_scan);
 
   const std::size_t n = truth.scan.size();
+  require(measured_height_mm_per_scan_point.empty() || measured_height_mm_per_scan_point.size() == n,
+          "score: one measured height per scan point needed (" + std::to_string(measured_height_mm_per_scan_point.size()) +
+              " for " + std::to_string(n) + " points)");
   auto truly_flash = [&](std::size_t i) {
     return truth.is_flash[i] && !truth.is_outlier[i] && truth.true_height_mm[i] > tolerance_mm;
   };

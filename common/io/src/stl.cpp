@@ -434,7 +434,11 @@ TriangleMesh read_mesh(const std::filesystem::path& path, MeshReadStats* stats) 
     if (extension.empty()) throw Error(label + ": no file extension to choose a mesh format by (expected .stl or .ply)");
     throw Error(label + ": unknown mesh file extension '" + path.extension().string() + "' (expected .stl or .ply)");
   }
-  ReadResult read = read_ply(path);
+  return mesh_from_ply(read_ply(path), path, stats);
+}
+
+TriangleMesh mesh_from_ply(ReadResult read, const std::filesystem::path& path, MeshReadStats* stats) {
+  const std::string label = detail::file_label(path);
   require(!read.triangles.empty(), label + ": PLY file has no faces, so it is a point cloud, not a mesh (" +
                                        std::to_string(read.cloud.size()) + " vertices and no 'face' element)");
   require(read.non_finite_dropped == 0, label + ": PLY mesh has " + std::to_string(read.non_finite_dropped) +

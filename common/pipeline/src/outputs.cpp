@@ -1,5 +1,3 @@
-#include <algorithm>
-
 #include "deflash/io/point_cloud_io.hpp"
 #include "deflash/pathfit/path_image.hpp"
 #include "deflash/pipeline/pipeline.hpp"
@@ -10,6 +8,12 @@ namespace deflash::pipeline {
 std::vector<std::filesystem::path> write_outputs(const Result& result, const std::filesystem::path& directory,
                                                  const PipelineOptions& options) {
   std::vector<std::filesystem::path> written;
+  // An earlier run's files would sit next to this report as if they were its own: remove them, the
+  // report first (a reader that finds no report knows the directory is being written).
+  for (const char* name : {"report.json", "flash.ply", "heightmap.png", "path.png"}) {
+    std::error_code ignored;
+    std::filesystem::remove(directory / name, ignored);
+  }
   if (result.segmentation) {
     const auto file = directory / "flash.ply";
     io::write_ply(flash_cloud(result), file);
@@ -27,10 +31,7 @@ std::vector<std::filesystem::path> write_outputs(const Result& result, const std
   }
   if (options.output.write_images && result.path && result.contour) {
     const auto file = directory / "path.png";
-    std::vector<Point3f> body;
-    body.reserve(result.segmentation->body.size());
-    for (std::uint32_t i : result.segmentation->body) body.push_back(result.scan.points[i]);
-    pathfit::write_path_png(file.string(), body, result.projection, *result.contour, result.fitting_points_scan,
+    pathfit::write_path_png(file.string(), body_points(result), result.projection, *result.contour, result.fitting_points_scan,
                             *result.path, options.output.image_mm_per_pixel);
     written.push_back(file);
   }

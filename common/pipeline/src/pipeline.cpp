@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "deflash/core/error.hpp"
+#include "deflash/core/format.hpp"
 #include "deflash/geometry/geometry.hpp"
 #include "deflash/geometry/kd_tree.hpp"
 #include "deflash/io/point_cloud_io.hpp"
@@ -89,7 +90,7 @@ pathfit::ProjectionFrame part_projection(const ReferenceModel& reference, const 
   frame.axis = (R * axis_reference).normalized();
   frame.u = (R * u_reference.normalized()).normalized();
   frame.v = frame.axis.cross(frame.u).normalized();
-  frame.origin = T_reference_to_scan.topLeftCorner<3, 3>() * reference.centre + T_reference_to_scan.topRightCorner<3, 1>();
+  frame.origin = R * reference.centre + T_reference_to_scan.topRightCorner<3, 1>();
   return frame;
 }
 
@@ -101,6 +102,24 @@ void fail(Result& result, const std::string& stage, const std::string& reason) {
   result.report.status = "failed";
   result.report.failed_stage = stage;
   result.report.failure = reason;
+}
+
+// Runs one stage and times it. Whatever it throws ends the run as failed at that stage, with the reason:
+// a bad scan must never take the process (or a service) down.
+template <typename Body>
+bool run_stage(Result& result, const std::string& stage, Body&& body) {
+  const auto start = Clock::now();
+  try {
+    body();
+  } catch (const std::bad_alloc&) {
+    fail(result, stage, "out of memory (the scan or a setting asks for more memory than this machine has)");
+  } catch (const std::exception& e) {
+    fail(result, stage, e.what());
+  } catch (...) {
+    fail(result, stage, "unexpected error of unknown type");
+  }
+  set_timing(result.report, stage, ms_since(start));
+  return result.ok();
 }
 
 }  // namespace
@@ -133,14 +152,10 @@ ReferenceHandle load_reference(const std::filesystem::path& file, const Pipeline
   const std::string label = file.string();
   if (ext == ".stl") return make_reference(io::read_stl(file), options, label);
   if (ext == ".ply") {
-    // One read decides: a PLY with faces is a mesh (zero-area faces carry no surface and are skipped by
-    // the sampling and the distance search), one without is a point reference.
+    // One read decides whether the PLY is a mesh (it has faces) or points.
     io::ReadResult read = io::read_ply(file);
     if (read.triangles.empty()) return make_reference(read.cloud, options, label);
-    TriangleMesh mesh;
-    mesh.vertices = std::move(read.cloud.points);
-    mesh.triangles = std::move(read.triangles);
-    return make_reference(mesh, options, label);
+    return make_reference(io::mesh_from_ply(std::move(read), file), options, label);
   }
   if (ext == ".pcd") return make_reference(io::read_pcd(file).cloud, options, label);
   throw Error(label + ": unknown reference format '" + ext + "' (expected .stl, .ply or .pcd)");
@@ -164,18 +179,17 @@ Result run(const ReferenceModel& reference, PointCloud scan, const PipelineOptio
   result.scan = std::move(scan);
   const std::vector<Point3f>& points = result.scan.points;
   const auto run_start = Clock::now();
+  auto finish_run = [&]() -> Result& {
+    set_timing(report, "total", ms_since(run_start));
+    return result;
+  };
 
   // Registration, and its gate: a path is only ever made for a scan that fits the reference.
-  auto start = Clock::now();
   registration::RegistrationResult registered;
-  try {
-    registered = registration::register_to_scan(reference.prepared, points, options.registration);
-  } catch (const Error& e) {
-    set_timing(report, "registration", ms_since(start));
-    fail(result, "registration", e.what());
-    return result;
-  }
-  set_timing(report, "registration", ms_since(start));
+  if (!run_stage(result, "registration", [&] {
+        registered = registration::register_to_scan(reference.prepared, points, options.registration);
+      }))
+    return std::move(finish_run());
   RegistrationReport& r = report.registration.emplace();
   r.transform_reference_to_scan = registered.T_reference_to_scan;
   r.fitness = registered.fine.fitness;
@@ -187,113 +201,84 @@ Result run(const ReferenceModel& reference, PointCloud scan, const PipelineOptio
   r.rejection_reason = registered.rejection_reason;
   if (!registered.accepted) {
     fail(result, "registration", registered.rejection_reason);
-    return result;
+    return std::move(finish_run());
   }
-  const Eigen::Matrix4d T_reference_to_scan = registered.T_reference_to_scan;
-  const Eigen::Matrix4d T_scan_to_reference = geometry::inverse_rigid(T_reference_to_scan);
+  const geometry::Transform T_reference_to_scan = registered.T_reference_to_scan;
+  const geometry::Transform T_scan_to_reference = geometry::inverse_rigid(T_reference_to_scan);
 
   // Segmentation: every scan point's signed distance to the reference surface, then classes and regions.
-  start = Clock::now();
-  try {
-    result.signed_distance_mm =
-        segmentation::signed_distances(*reference.surface, geometry::apply(T_scan_to_reference, points));
-    result.segmentation = segmentation::segment_flash(points, result.signed_distance_mm, options.segmentation);
-  } catch (const Error& e) {
-    set_timing(report, "segmentation", ms_since(start));
-    fail(result, "segmentation", e.what());
-    return result;
-  }
-  set_timing(report, "segmentation", ms_since(start));
+  if (!run_stage(result, "segmentation", [&] {
+        result.signed_distance_mm =
+            segmentation::signed_distances(*reference.surface, geometry::apply(T_scan_to_reference, points));
+        result.segmentation = segmentation::segment_flash(points, result.signed_distance_mm, options.segmentation);
+      }))
+    return std::move(finish_run());
 
-  // Heights: the flash points' signed distances (outward positive), overall and per region.
-  start = Clock::now();
-  const segmentation::FlashSegmentation& seg = *result.segmentation;
-  FlashReport& flash = report.flash.emplace();
-  flash.points = seg.flash.size();
-  flash.candidates = seg.candidates;
-  flash.outliers_removed = seg.outliers.size();
-  flash.deficit_points = seg.deficit.size();
-  flash.tolerance_mm = options.segmentation.tolerance_mm;
-  flash.height = summary_of(seg.height);
-  for (const auto& region : seg.regions) {
-    RegionReport& out = flash.regions.emplace_back();
-    out.id = int(region.id);
-    out.height = summary_of(region.height);
-    out.centroid_scan_mm = region.centroid_mm;
-    out.bounds_min_scan_mm = geometry::to_eigen(region.bounds.min);
-    out.bounds_max_scan_mm = geometry::to_eigen(region.bounds.max);
-  }
-  std::vector<Point3f> flash_points;
-  std::vector<float> flash_heights;
-  flash_points.reserve(seg.flash.size());
-  flash_heights.reserve(seg.flash.size());
-  for (std::uint32_t i : seg.flash) {
-    flash_points.push_back(points[i]);
-    flash_heights.push_back(result.signed_distance_mm[i]);
-  }
-  set_timing(report, "heights", ms_since(start));
+  // Heights: the flash points' signed distances (outward positive, computed above), overall and per region.
+  PointCloud flash_points;
+  if (!run_stage(result, "heights", [&] {
+        const segmentation::FlashSegmentation& seg = *result.segmentation;
+        FlashReport& flash = report.flash.emplace();
+        flash.points = seg.flash.size();
+        flash.candidates = seg.candidates;
+        flash.outliers_removed = seg.outliers.size();
+        flash.deficit_points = seg.deficit.size();
+        flash.tolerance_mm = options.segmentation.tolerance_mm;
+        flash.height = summary_of(seg.height);
+        for (const auto& region : seg.regions) {
+          RegionReport& out = flash.regions.emplace_back();
+          out.id = int(region.id);
+          out.height = summary_of(region.height);
+          out.centroid_scan_mm = region.centroid_mm;
+          out.bounds_min_scan_mm = geometry::to_eigen(region.bounds.min);
+          out.bounds_max_scan_mm = geometry::to_eigen(region.bounds.max);
+        }
+        flash_points = flash_cloud(result);
+      }))
+    return std::move(finish_run());
 
-  // Contour of the body, lifted onto the flash root and snapped onto the registered reference surface.
-  start = Clock::now();
   result.projection = part_projection(reference, T_reference_to_scan, options);
   if (flash_points.size() < 3) {
     // Nothing to grind is a result, not a failure: the report says so and carries no path.
-    set_timing(report, "contour", ms_since(start));
-    set_timing(report, "total", ms_since(run_start));
-    report.note = "no flash above the tolerance of " + std::to_string(options.segmentation.tolerance_mm) +
-                  " mm: nothing to grind, no path";
-    return result;
+    report.note = "fewer than 3 flash points above the tolerance of " +
+                  format_number(options.segmentation.tolerance_mm) + " mm: nothing to grind, no path";
+    return std::move(finish_run());
   }
-  try {
-    std::vector<Point3f> body;
-    body.reserve(seg.body.size());
-    for (std::uint32_t i : seg.body) body.push_back(points[i]);
-    result.contour = pathfit::trace_body_contour(body, result.projection, options.contour);
-    const pathfit::ClosestOnBody closest_on_body = [&](const Eigen::Vector3d& p_scan) {
-      const Eigen::Vector3d p_reference =
-          T_scan_to_reference.topLeftCorner<3, 3>() * p_scan + T_scan_to_reference.topRightCorner<3, 1>();
-      geometry::SurfacePoint hit = reference.surface->closest(geometry::to_point(p_reference));
-      hit.point = T_reference_to_scan.topLeftCorner<3, 3>() * hit.point + T_reference_to_scan.topRightCorner<3, 1>();
-      hit.normal = T_reference_to_scan.topLeftCorner<3, 3>() * hit.normal;
-      return hit;
-    };
-    result.lifted = pathfit::lift_contour(*result.contour, result.projection, flash_points, flash_heights, options.lift,
-                                          options.snap_contour_to_reference ? &closest_on_body : nullptr);
-  } catch (const Error& e) {
-    set_timing(report, "contour", ms_since(start));
-    fail(result, "contour", e.what());
-    return result;
-  }
-  set_timing(report, "contour", ms_since(start));
+
+  // Contour of the body, lifted onto the fin's middle and snapped onto the registered reference surface.
+  if (!run_stage(result, "contour", [&] {
+        result.contour = pathfit::trace_body_contour(body_points(result), result.projection, options.contour);
+        const Eigen::Matrix3d R = T_reference_to_scan.topLeftCorner<3, 3>();
+        const pathfit::ClosestOnBody closest_on_body = [&](const Eigen::Vector3d& p_scan) {
+          geometry::SurfacePoint hit =
+              reference.surface->closest(geometry::apply(T_scan_to_reference, geometry::to_point(p_scan)));
+          hit.point = R * hit.point + T_reference_to_scan.topRightCorner<3, 1>();
+          hit.normal = R * hit.normal;
+          return hit;
+        };
+        result.lifted = pathfit::lift_contour(*result.contour, result.projection, flash_points.points,
+                                              flash_points.attributes.front().values, options.lift,
+                                              options.snap_contour_to_reference ? &closest_on_body : nullptr);
+      }))
+    return std::move(finish_run());
 
   // Fitting and verification sets, cubic B-spline through the fitting points.
-  start = Clock::now();
   pathfit::FitSplit split;
+  pathfit::Nurbs curve;
   std::vector<double> parameters;
-  try {
-    split = pathfit::split_fitting_verification(*result.lifted, options.split);
-    result.path = pathfit::interpolate_cubic(split.fitting_points, true, &parameters);
-  } catch (const Error& e) {
-    set_timing(report, "fit", ms_since(start));
-    fail(result, "fit", e.what());
-    return result;
-  }
-  result.fitting_points_scan = split.fitting_points;
-  set_timing(report, "fit", ms_since(start));
+  if (!run_stage(result, "fit", [&] {
+        split = pathfit::split_fitting_verification(*result.lifted, options.split);
+        curve = pathfit::interpolate_cubic(split.fitting_points, true, &parameters);
+      }))
+    return std::move(finish_run());
 
-  start = Clock::now();
   pathfit::Validation validation;
-  try {
-    validation = pathfit::validate_path(*result.path, split.verification_points, options.validation);
-  } catch (const Error& e) {
-    set_timing(report, "validation", ms_since(start));
-    fail(result, "validation", e.what());
-    return result;
-  }
-  set_timing(report, "validation", ms_since(start));
+  if (!run_stage(result, "validation",
+                 [&] { validation = pathfit::validate_path(curve, split.verification_points, options.validation); }))
+    return std::move(finish_run());
 
+  // Only a validated curve becomes the path.
   PathReport& path = report.path.emplace();
-  const pathfit::Nurbs& curve = *result.path;
   path.degree = curve.degree;
   path.closed = curve.closed;
   path.knots = curve.knots;
@@ -312,8 +297,17 @@ Result run(const ReferenceModel& reference, PointCloud scan, const PipelineOptio
   path.validation.e_avg_mm = validation.e_avg_mm;
   path.validation.e_rms_mm = validation.e_rms_mm;
   path.validation.e_max_mm = validation.e_max_mm;
-  set_timing(report, "total", ms_since(run_start));
-  return result;
+  result.fitting_points_scan = split.fitting_points;
+  result.path = std::move(curve);
+  return std::move(finish_run());
+}
+
+std::vector<Point3f> body_points(const Result& result) {
+  std::vector<Point3f> body;
+  if (!result.segmentation) return body;
+  body.reserve(result.segmentation->body.size());
+  for (std::uint32_t i : result.segmentation->body) body.push_back(result.scan.points[i]);
+  return body;
 }
 
 PointCloud flash_cloud(const Result& result) {

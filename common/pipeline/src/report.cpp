@@ -94,7 +94,8 @@ std::string to_json(const Report& report) {
   Json timings = Json::object();
   for (const auto& [stage, ms] : report.timings_ms) timings[stage] = ms;
   out["timings_ms"] = timings;
-  return out.dump(2) + "\n";
+  // File names and messages may carry bytes that are not UTF-8: replaced, never an exception.
+  return out.dump(2, ' ', false, Json::error_handler_t::replace) + "\n";
 }
 
 void write_report(const Report& report, const std::string& file) { io::write_file_atomically(file, to_json(report)); }

@@ -32,16 +32,17 @@ void set_timing(Report& report, const std::string& stage, double ms) {
 
 std::string summary(const Report& report, const std::vector<std::filesystem::path>& written_files) {
   std::ostringstream out;
-  out << "reference     " << report.reference_file << " (" << report.reference_kind << ", " << report.reference_points
-      << " points)\n";
-  out << "scan          " << report.scan_file << " (" << report.scan_points << " points)\n";
+  out << "reference     " << report.reference_file;
+  if (!report.reference_kind.empty()) out << " (" << report.reference_kind << ", " << report.reference_points << " points)";
+  out << "\nscan          " << report.scan_file;
+  if (report.registration || report.scan_points > 0) out << " (" << report.scan_points << " points)";
+  out << "\n";
   if (const auto& r = report.registration) {
     const Eigen::Vector3d t = r->transform_reference_to_scan.topRightCorner<3, 1>();
     out << "registration  " << (r->accepted ? "accepted" : "REJECTED")
         << format("  fitness %.3f, inlier RMSE %.4f mm, %.0f ICP iterations", r->fitness, r->inlier_rmse_mm,
                   r->icp_iterations)
         << format("; reference origin at (%.3f, %.3f, %.3f) mm in the scan frame\n", t.x(), t.y(), t.z());
-    if (!r->accepted) out << "              " << r->rejection_reason << "\n";
   }
   if (const auto& f = report.flash) {
     out << "flash         " << f->points << " points in " << f->regions.size() << " regions (tolerance "

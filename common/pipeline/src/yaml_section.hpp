@@ -52,8 +52,11 @@ class YamlSection {
   void reject_unknown() const {
     if (!node_ || !node_.IsMap()) return;
     for (const auto& entry : node_) {
-      const std::string key = entry.first.as<std::string>();
-      require(seen_.count(key) != 0, path_ + "." + key + ": unknown setting (see docs/configuration.md)");
+      require(entry.first.IsScalar(), path_ + ": a setting's name must be a plain word, got '" +
+                                          YAML::Dump(entry.first) + "'");
+      const std::string key = entry.first.Scalar();
+      require(seen_.count(key) != 0,
+              path_ + "." + key + ": unknown setting (every key: deploy/config/pipeline.example.yaml)");
     }
   }
 
@@ -63,7 +66,8 @@ class YamlSection {
     if constexpr (std::is_same_v<T, bool>) return "true or false";
     else if constexpr (std::is_integral_v<T>) return "an integer";
     else if constexpr (std::is_floating_point_v<T>) return "a number";
-    else return "a string";
+    else if constexpr (std::is_same_v<T, std::string>) return "a string";
+    else return "a list of numbers";
   }
 
   YAML::Node node_;

@@ -41,6 +41,7 @@
 #include <string>
 
 #include "deflash/core/triangle_mesh.hpp"
+#include "deflash/io/point_cloud_io.hpp"
 
 namespace deflash::io {
 
@@ -59,6 +60,9 @@ TriangleMesh read_stl(const std::filesystem::path& path, MeshReadStats* stats = 
 
 // By extension (.stl or .ply, any letter case).
 TriangleMesh read_mesh(const std::filesystem::path& path, MeshReadStats* stats = nullptr);
+// The mesh of a PLY already read with read_ply (same checks as read_mesh), for callers that read a
+// PLY once and decide by its content whether it is a mesh; `path` names it in errors.
+TriangleMesh mesh_from_ply(ReadResult read, const std::filesystem::path& path, MeshReadStats* stats = nullptr);
 
 void write_stl(const TriangleMesh& mesh, const std::filesystem::path& path, StlFormat format = StlFormat::Binary);
 

@@ -1,7 +1,7 @@
 #pragma once
 // Every setting of the pipeline, with defaults that work on castings of 50-300 mm scanned at 0.1-0.5 mm
-// point spacing. A YAML file overrides any subset (docs/configuration.md lists them all); a misspelt or
-// unknown key is an error, never silently ignored.
+// point spacing. A YAML file overrides any subset; a misspelt or
+// unknown key is an error, never silently ignored. deploy/config/pipeline.example.yaml lists every key.
 #include <filesystem>
 
 #include <Eigen/Core>

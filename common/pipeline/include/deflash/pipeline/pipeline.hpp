@@ -64,9 +64,12 @@ Result run(const ReferenceModel& reference, PointCloud scan, const PipelineOptio
 
 // The flash points exactly as they were in the scan (scan frame), with a float "height" (mm) attribute.
 PointCloud flash_cloud(const Result& result);
+// The body points (within the tolerance of the reference surface), scan frame; empty before segmentation.
+std::vector<Point3f> body_points(const Result& result);
 
 // Writes report.json always; flash.ply and heightmap.png once segmentation ran; path.png when a path was
-// fitted. Returns the files written.
+// fitted. Outputs of an earlier run in the same directory are removed first, so that every file there
+// belongs to this report. Returns the files written.
 std::vector<std::filesystem::path> write_outputs(const Result& result, const std::filesystem::path& directory,
                                                  const PipelineOptions& options);
 
