@@ -8,12 +8,14 @@ packages=(
   cyclonedds-dev cyclonedds-tools      # DDS C API, idlc, ddsperf
   libdraco-dev                         # point-cloud compression on the bus
   zlib1g-dev                           # CRC-32 of payloads
+  libzstd-dev                          # zstd chunks of audit recordings (MCAP)
   liblzf-dev                           # PCD binary_compressed
   libgtest-dev libgmock-dev
   libcli11-dev nlohmann-json3-dev
   libeigen3-dev libnanoflann-dev       # linear algebra, 3D KD-trees
   libopencv-dev                        # contour rasters, Canny, contour tracing, PNG images
   libyaml-cpp-dev                      # pipeline configuration files
+  libssl-dev                           # SHA-256 digests of audit recordings (libcrypto)
 )
 
 missing=()
