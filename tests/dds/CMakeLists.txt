@@ -3,7 +3,7 @@
 # see each other.
 deflash_test(test_dds
   SOURCES dds_test_support.cpp exchange_test.cpp payload_test.cpp fields_test.cpp error_test.cpp
-          presence_test.cpp qos_test.cpp
+          presence_test.cpp qos_test.cpp serialized_test.cpp
   DEPENDS deflash::dds
   LABELS dds
   TIMEOUT 120)
