@@ -71,7 +71,7 @@ void publish_scan(Cell& cell, const std::string& job_id, const std::string& mode
 TEST(CellBadInput, EachBadJobFailsWithItsReasonAndTheCellGoesOnServing) {
   const CastingFiles& files = castings();
   ScratchDir dir;
-  Cell cell(dir.path(), {1, files.data_root, files.model_library, {}});
+  Cell cell(dir.path(), CellOptions(1, files.data_root, files.model_library));
   ASSERT_FALSE(::testing::Test::HasFailure());
   const std::string scan = files.scan_81.string();
 

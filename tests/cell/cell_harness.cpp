@@ -22,22 +22,35 @@ fs::path source_dir() {
 
 fs::path calibration_file() { return source_dir() / "deploy/config/calibration.example.yaml"; }
 
+fs::path tool_exe(const std::string& name) { return fs::path(DEFLASH_TEST_BINARY_DIR) / "tools" / name / name; }
+
 namespace {
 
 fs::path service_exe(const std::string& name) {
   return fs::path(DEFLASH_TEST_BINARY_DIR) / "services" / name / ("deflash-" + name);
 }
 
-// Domains 100..227 by pid, as the DDS tests pick them; the discovery tag keeps this cell apart from any other
-// process that happens to use the same domain.
-int domain_for_this_process() { return 100 + int((static_cast<unsigned long>(getpid()) * 8UL + 5) % 128UL); }
+// Domains 100..227 by pid and cell, as the DDS tests pick them; the discovery tag keeps this cell apart from
+// any other process that happens to use the same domain.
+int domain_for_next_cell() {
+  static int cells = 0;
+  return 100 + int((static_cast<unsigned long>(getpid()) * 8UL + 5 + static_cast<unsigned long>(cells++)) % 128UL);
+}
+
+bool wait_for_file(const fs::path& file, std::chrono::steady_clock::time_point deadline) {
+  while (!fs::exists(file)) {
+    if (std::chrono::steady_clock::now() > deadline) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  return true;
+}
 
 }  // namespace
 
 Cell::Cell(const fs::path& work_dir, const CellOptions& options) : work_dir_(work_dir), program_dir_(work_dir / "programs") {
-  domain_ = domain_for_this_process();
-  bus_config_ = "file://" + (source_dir() / "deploy/cyclonedds/loopback.xml").string() +
-                ",<Discovery><Tag>deflash-cell-test-" + std::to_string(getpid()) + "</Tag></Discovery>";
+  domain_ = domain_for_next_cell();
+  bus_config_ = "file://" + (source_dir() / "deploy/cyclonedds/loopback.xml").string() + ",<Discovery><Tag>deflash-cell-test-" +
+                std::to_string(getpid()) + "-" + std::to_string(domain_) + "</Tag></Discovery>";
   fs::create_directories(work_dir_ / "logs");
   fs::create_directories(work_dir_ / "ready");
   // Short leases and settling, so that failover happens within seconds in the tests.
@@ -48,7 +61,21 @@ Cell::Cell(const fs::path& work_dir, const CellOptions& options) : work_dir_(wor
   participant_ = std::make_unique<dds::Participant>(dds_domain_->id());
   monitor_ = std::thread([this] { monitor_loop(); });
 
-  for (const std::string name : kServices) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  if (!options.recording_dir.empty()) {
+    std::vector<std::string> argv = {tool_exe("deflash-recorder").string(), "record", "--dir", options.recording_dir.string(),
+                                     "--domain", std::to_string(domain_), "--bus-config", bus_config_, "--name",
+                                     "recorder@test", "--ready-file", (work_dir_ / "ready" / "recorder").string()};
+    argv.insert(argv.end(), options.recorder_flags.begin(), options.recorder_flags.end());
+    recorder_ = std::make_unique<ChildProcess>(argv, work_dir_ / "logs" / "recorder.log");
+    if (!wait_for_file(work_dir_ / "ready" / "recorder", deadline)) {
+      ADD_FAILURE() << "the recorder did not become ready:\n" << recorder_->log_text();
+      return;
+    }
+  }
+  std::vector<std::string> services(std::begin(kServices), std::end(kServices));
+  if (!options.services.empty()) services = options.services;
+  for (const std::string& name : services) {
     for (int i = 1; i <= options.instances; ++i) {
       const std::string instance = name + "-" + std::to_string(i);
       std::vector<std::string> argv = {service_exe(name).string(), "--config", config.string(), "--domain",
@@ -64,16 +91,21 @@ Cell::Cell(const fs::path& work_dir, const CellOptions& options) : work_dir_(wor
       processes_[instance] = std::make_unique<ChildProcess>(argv, work_dir_ / "logs" / (instance + ".log"));
     }
   }
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
   for (const auto& [instance, process] : processes_) {
-    while (!fs::exists(work_dir_ / "ready" / instance)) {
-      if (std::chrono::steady_clock::now() > deadline) {
-        ADD_FAILURE() << instance << " did not become ready:\n" << logs();
-        return;
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    if (!wait_for_file(work_dir_ / "ready" / instance, deadline)) {
+      ADD_FAILURE() << instance << " did not become ready:\n" << logs();
+      return;
     }
   }
+}
+
+int Cell::stop_recorder() {
+  if (!recorder_) return 0;
+  ::kill(recorder_->pid(), SIGTERM);
+  const int code = recorder_->wait(std::chrono::seconds(60));
+  EXPECT_EQ(code, 0) << "the recorder did not stop cleanly on SIGTERM:\n" << recorder_->log_text();
+  recorder_.reset();
+  return code;
 }
 
 Cell::~Cell() {
@@ -86,6 +118,7 @@ Cell::~Cell() {
       EXPECT_EQ(code, 0) << instance << " did not stop cleanly on SIGTERM:\n" << process->log_text();
     }
   }
+  stop_recorder();
   {
     const std::lock_guard<std::mutex> lock(mutex_);
     stopping_ = true;

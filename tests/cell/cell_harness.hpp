@@ -20,10 +20,17 @@ namespace deflash::testing {
 inline const char* const kServices[] = {"scan-acquisition", "registration", "segmentation", "pathfit", "robot-gateway"};
 
 struct CellOptions {
+  CellOptions(int instances_, std::filesystem::path data_root_, std::filesystem::path model_library_,
+              std::filesystem::path hot_folder_ = {})
+      : instances(instances_), data_root(std::move(data_root_)), model_library(std::move(model_library_)),
+        hot_folder(std::move(hot_folder_)) {}
   int instances = 1;
   std::filesystem::path data_root;       // scans and references the jobs may name
   std::filesystem::path model_library;   // <part>.ply
   std::filesystem::path hot_folder;      // optional: where jobs without a scan file get theirs
+  std::vector<std::string> services;     // which services to start (default: all five)
+  std::filesystem::path recording_dir;   // optional: run deflash-recorder into it, started before the services
+  std::vector<std::string> recorder_flags;  // more flags for it
 };
 
 struct StatusEvent {
@@ -70,6 +77,9 @@ class Cell {
   const dds::Participant& participant() const { return *participant_; }
   int domain() const { return domain_; }
   const std::filesystem::path& program_dir() const { return program_dir_; }
+  // Stops the recorder (SIGTERM: it closes its file) and returns its exit code; the destructor does it last.
+  int stop_recorder();
+  ChildProcess* recorder() { return recorder_.get(); }
   std::string logs() const;  // every service's log, for failure messages
 
  private:
@@ -79,6 +89,7 @@ class Cell {
   std::string bus_config_;
   int domain_ = 0;
   std::map<std::string, std::unique_ptr<ChildProcess>> processes_;  // "<service>-<index>"
+  std::unique_ptr<ChildProcess> recorder_;
   std::unique_ptr<dds::Domain> dds_domain_;
   std::unique_ptr<dds::Participant> participant_;
   std::mutex mutex_;
@@ -93,5 +104,6 @@ int deflash_run(const std::vector<std::string>& arguments, const std::filesystem
 
 std::filesystem::path source_dir();
 std::filesystem::path calibration_file();
+std::filesystem::path tool_exe(const std::string& name);  // build/tools/<name>/<name>
 
 }  // namespace deflash::testing

@@ -81,7 +81,7 @@ void expect_queued_running_done(const std::vector<StatusEvent>& events, const st
 TEST(Cell, ResultsEqualDeflashRunAndEveryStageGoesQueuedRunningDone) {
   const CastingFiles& files = castings();
   ScratchDir dir;
-  Cell cell(dir.path(), {1, files.data_root, files.model_library, {}});
+  Cell cell(dir.path(), CellOptions(1, files.data_root, files.model_library));
   ASSERT_FALSE(::testing::Test::HasFailure());
 
   struct Job {

@@ -35,7 +35,7 @@ TEST(CellFailover, KilledInstancesHandTheirJobsOverAndEveryJobCompletesOnce) {
   ScratchDir dir;
   const fs::path hot_folder = dir.path() / "hot";
   fs::create_directories(hot_folder);
-  Cell cell(dir.path(), {2, files.data_root, files.model_library, hot_folder});
+  Cell cell(dir.path(), CellOptions(2, files.data_root, files.model_library, hot_folder));
   ASSERT_FALSE(::testing::Test::HasFailure());
 
   std::vector<std::string> jobs;

@@ -35,6 +35,8 @@
 #include "deflash/io/file.hpp"
 #include "deflash/io/point_cloud_io.hpp"
 #include "deflash/pipeline/report.hpp"
+#include "deflash/service/bus_settings.hpp"
+#include "deflash/service/job_result.hpp"
 #include "deflash/service/log.hpp"
 #include "deflash/service/messages.hpp"
 #include "deflash/service/service_main.hpp"
@@ -60,88 +62,11 @@ const char* state_name(deflash_bus_JobState state) {
   return "unknown";
 }
 
-struct BusSettings {
-  std::string config;  // URI
-  int domain = -1;
-  std::string source;  // where they came from, for messages
-};
-
-// KEY=value lines as deploy/cell writes them (values single-quoted when they need it).
-std::map<std::string, std::string> read_key_values(const fs::path& file) {
-  std::map<std::string, std::string> values;
-  std::ifstream in(file);
-  std::string line;
-  while (std::getline(in, line)) {
-    const auto eq = line.find('=');
-    if (line.empty() || line[0] == '#' || eq == std::string::npos) continue;
-    std::string value = line.substr(eq + 1);
-    if (value.size() >= 2 && value.front() == '\'' && value.back() == '\'') {
-      std::string unquoted;
-      // Shell single quoting: '...' with ' written as '\''.
-      for (std::size_t i = 1; i + 1 < value.size(); ++i) {
-        if (value.compare(i, 4, "'\\''") == 0) {
-          unquoted += '\'';
-          i += 3;
-        } else {
-          unquoted += value[i];
-        }
-      }
-      value = unquoted;
-    }
-    values[line.substr(0, eq)] = value;
-  }
-  return values;
-}
-
 BusSettings find_bus(const std::string& flag_config, int flag_domain) {
-  BusSettings bus;
-  bus.domain = flag_domain;
-  if (!flag_config.empty()) {
-    bus.config = flag_config;
-    bus.source = "--bus-config";
-  } else if (const char* uri = std::getenv("CYCLONEDDS_URI"); uri && *uri) {
-    bus.config = uri;
-    bus.source = "$CYCLONEDDS_URI";
-  } else {
-    const char* cell_dir = std::getenv("DEFLASH_CELL_DIR");
-    const fs::path bus_file = fs::path(cell_dir && *cell_dir ? cell_dir : DEFLASH_CHECKOUT_DIR "/.cell") / "bus";
-    require(fs::exists(bus_file), "no bus configuration: no cell is running from this checkout (" + bus_file.string() +
-                                      " is missing; start one with deploy/cell up), and neither --bus-config nor "
-                                      "$CYCLONEDDS_URI is set");
-    const auto values = read_key_values(bus_file);
-    require(values.count("CYCLONEDDS_URI"), bus_file.string() + ": has no CYCLONEDDS_URI line");
-    bus.config = values.at("CYCLONEDDS_URI");
-    if (bus.domain < 0 && values.count("DEFLASH_DOMAIN")) bus.domain = std::stoi(values.at("DEFLASH_DOMAIN"));
-    bus.source = bus_file.string();
-  }
-  if (bus.domain < 0) {
-    const char* domain = std::getenv("DEFLASH_DOMAIN");
-    bus.domain = domain && *domain ? std::stoi(domain) : 0;
-  }
-  return bus;
+  return service::find_bus(flag_config, flag_domain, DEFLASH_CHECKOUT_DIR);
 }
 
-// One bus connection for the command's lifetime.
-struct Bus {
-  explicit Bus(const BusSettings& settings) : domain(settings.domain, settings.config), participant(domain.id()) {}
-  dds::Domain domain;
-  dds::Participant participant;
-};
-
-struct StatusRecord {
-  std::string job_id;
-  deflash_bus_Stage stage;
-  deflash_bus_JobState state;
-  float progress;
-  std::string message;
-  std::string worker_id;
-  long long updated_at_ns;
-};
-
-StatusRecord record_of(const deflash_bus_JobStatus& s) {
-  return {std::string(dds::bounded_view(s.job_id)), s.stage, s.state, s.progress,
-          std::string(dds::unbounded_view(s.message)), std::string(dds::bounded_view(s.worker_id)), s.updated_at_ns};
-}
+using Bus = BusConnection;
 
 // Statuses: every report as it arrives (keep-last 64 per job and stage, so a watcher sees each step).
 class StatusFeed {
@@ -364,18 +289,15 @@ int list(const BusSettings& settings) {
   return 0;
 }
 
-// Takes the samples of one job from a results topic until one arrives or the deadline passes.
-template <typename Message, typename Copy>
-bool take_job(dds::Reader<Message>& reader, const std::string& job_id, Copy&& copy) {
-  bool found = false;
+// Hands every sample a results topic holds now to `add`.
+template <typename Message, typename Add>
+void take_all(dds::Reader<Message>& reader, Add&& add) {
   for (;;) {
     auto samples = reader.take(64);
-    if (samples.empty()) return found;
+    if (samples.empty()) return;
     for (const auto& [message, info] : samples) {
       (void)info;
-      if (dds::bounded_view(message.job_id) != job_id) continue;
-      copy(message);
-      found = true;
+      add(message);
     }
   }
 }
@@ -392,101 +314,28 @@ int result(const BusSettings& settings, const std::string& job_id, const fs::pat
   dds::Reader<deflash_bus_GrindingPath> path_reader(bus.participant, path_topic, dds::qos::stage_results());
   dds::Reader<deflash_bus_RobotProgram> program_reader(bus.participant, program_topic, dds::qos::stage_results());
 
-  pipeline::Report report;
-  std::optional<JobInfo> job;
-  bool have_aligned = false, have_flash = false, have_path = false, have_program = false, path_has_curve = false;
-  PointCloud flash_cloud;
-  std::vector<std::uint8_t> height_map, path_image;
-  std::string program_text;
-  Timings timings;   // each stage's message carries those of the stages before it: keep the latest stage's
-  int timings_from = 0;
-  std::map<int, StatusRecord> stages;
-
+  JobResult job(job_id);
+  const auto add = [&job](const auto& message) { job.add(message); };
   const auto deadline = Clock::now() + std::chrono::milliseconds(static_cast<long long>(timeout_s * 1000));
-  auto finished = [&] {
-    for (const auto& [stage, record] : stages)
-      if (record.state == deflash_bus_JOB_STATE_FAILED) return true;
-    const auto gateway = stages.find(int(deflash_bus_STAGE_ROBOT_GATEWAY));
-    if (gateway == stages.end() || gateway->second.state != deflash_bus_JOB_STATE_DONE) return false;
-    return have_flash && have_path && (!path_has_curve || have_program);
-  };
   while (Clock::now() < deadline) {
-    for (const StatusRecord& r : feed.wait(std::chrono::milliseconds(100)))
-      if (r.job_id == job_id) stages[int(r.stage)] = r;
-    take_job(aligned_reader, job_id, [&](const deflash_bus_AlignedScan& m) {
-      have_aligned = true;
-      job = job_info(m.job_id, m.job);
-      report.reference_kind = dds::bounded_view(m.reference_kind);
-      report.reference_points = m.reference_points;
-      report.registration = registration_of(m.T_reference_to_scan, m.quality);
-      if (timings_from < 1) timings = timings_of(m.timings), timings_from = 1;
-    });
-    take_job(flash_reader, job_id, [&](const deflash_bus_FlashReport& m) {
-      have_flash = true;
-      job = job_info(m.job_id, m.job);
-      report.reference_kind = dds::bounded_view(m.reference_kind);
-      report.reference_points = m.reference_points;
-      report.scan_points = m.scan_points;
-      report.registration = registration_of(m.T_reference_to_scan, m.registration);
-      report.flash = flash_of(m);
-      flash_cloud = bus::decode(m.flash);
-      height_map = bytes_of(m.height_map_png);
-      if (timings_from < 2) timings = timings_of(m.timings), timings_from = 2;
-    });
-    take_job(path_reader, job_id, [&](const deflash_bus_GrindingPath& m) {
-      have_path = true;
-      path_has_curve = m.has_path;
-      report.note = dds::unbounded_view(m.note);
-      if (m.has_path) report.path = path_of(m);
-      path_image = bytes_of(m.path_png);
-      timings = timings_of(m.timings), timings_from = 3;
-    });
-    take_job(program_reader, job_id, [&](const deflash_bus_RobotProgram& m) {
-      have_program = true;
-      program_text = dds::unbounded_view(m.program);
-    });
-    if (finished()) break;
+    for (const StatusRecord& r : feed.wait(std::chrono::milliseconds(100))) job.add(r);
+    take_all(aligned_reader, add);
+    take_all(flash_reader, add);
+    take_all(path_reader, add);
+    take_all(program_reader, add);
+    if (job.finished()) break;
   }
-  if (stages.empty() && !have_aligned && !have_flash) {
+  if (!job.has_trace()) {
     std::cerr << "deflashctl result: no trace of job " << job_id << " on the bus within " << timeout_s << " s\n";
     return 3;
   }
-  for (const auto& [stage, record] : stages) {
-    if (record.state != deflash_bus_JOB_STATE_FAILED) continue;
-    report.status = "failed";
-    report.failed_stage = stage_name(record.stage);
-    report.failure = record.message;
-  }
-  if (report.status != "failed" && !finished()) {
+  if (!job.finished()) {
     std::cerr << "deflashctl result: job " << job_id << " has not finished (see deflashctl status " << job_id << ")\n";
     return 3;
   }
-  if (job) {
-    report.reference_file = job->reference_source;
-    report.scan_file = job->scan_source;
-  }
-  if (report.status != "ok") report.path.reset();
-  report.timings_ms = timings;
-  const auto gateway = stages.find(int(deflash_bus_STAGE_ROBOT_GATEWAY));
-  if (job && gateway != stages.end() && job->requested_at_ns > 0)
-    report.timings_ms.emplace_back("total", double(gateway->second.updated_at_ns - job->requested_at_ns) / 1e6);
-
-  std::error_code error;
-  fs::create_directories(out, error);
-  require(!error, "cannot create " + out.string() + ": " + error.message());
-  for (const char* name : {"report.json", "flash.ply", "heightmap.png", "path.png", "program.mod"}) fs::remove(out / name, error);
-  std::vector<fs::path> written;
-  if (have_flash) {
-    io::write_ply(flash_cloud, out / "flash.ply");
-    written.push_back(out / "flash.ply");
-  }
-  if (!height_map.empty()) io::write_file_atomically(out / "heightmap.png", height_map), written.push_back(out / "heightmap.png");
-  if (!path_image.empty() && report.path) io::write_file_atomically(out / "path.png", path_image), written.push_back(out / "path.png");
-  if (have_program && report.status == "ok") io::write_file_atomically(out / "program.mod", program_text), written.push_back(out / "program.mod");
-  pipeline::write_report(report, (out / "report.json").string());
-  written.push_back(out / "report.json");
-  for (const fs::path& file : written) std::cout << file.string() << "\n";
-  return report.status == "ok" ? 0 : 1;
+  bool ok = false;
+  for (const fs::path& file : job.write(out, ok)) std::cout << file.string() << "\n";
+  return ok ? 0 : 1;
 }
 
 }  // namespace

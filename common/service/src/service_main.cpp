@@ -19,14 +19,19 @@ std::atomic<bool> g_stop{false};
 
 extern "C" void on_stop_signal(int) { g_stop = true; }
 
-void install_signal_handlers() {
+
+}  // namespace
+
+const std::atomic<bool>& stop_on_signals() {
   struct sigaction action {};
   action.sa_handler = on_stop_signal;
   sigemptyset(&action.sa_mask);
   sigaction(SIGTERM, &action, nullptr);
   sigaction(SIGINT, &action, nullptr);
+  return g_stop;
 }
 
+namespace {
 
 ServiceOptions read_service_options(pipeline::detail::YamlSection s) {
   ServiceOptions o;
@@ -114,7 +119,7 @@ int service_main(int argc, char** argv, const ServiceDefinition& definition) {
     return 2;
   }
   Log log(name);
-  install_signal_handlers();
+  (void)stop_on_signals();
 
   // Configuration first: a broken one ends the service before it joins the bus.
   std::unique_ptr<dds::Domain> bus_domain;

@@ -69,6 +69,9 @@ int run_service(int argc, char** argv, deflash_bus_Stage stage, std::string name
   return service_main(argc, argv, definition);
 }
 
+// Installs SIGTERM and SIGINT handlers that set the returned flag: long-running tools stop on it gracefully.
+const std::atomic<bool>& stop_on_signals();
+
 // The `pipeline:` section (the keys of deploy/config/pipeline.example.yaml), validated.
 pipeline::PipelineOptions read_pipeline_options(pipeline::detail::YamlSection& config);
 
