@@ -1,0 +1,242 @@
+// deflash-audit: what an audit recording (deflash-recorder) shows.
+//
+//   deflash-audit verify DIR                       every file intact and in its place; exit 0, else 1
+//   deflash-audit job JOB --dir DIR [--extract OUT]   the job's timeline; its results as files
+//
+// Samples are decoded offline with the bus contract's own type support: no bus is needed.
+#include <cstdio>
+#include <ctime>
+#include <filesystem>
+#include <iostream>
+#include <set>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "deflash/audit/chain.hpp"
+#include "deflash/bus/cloud_message.hpp"
+#include "deflash/bus/sample_keys.hpp"
+#include "deflash/core/error.hpp"
+#include "deflash/dds/fields.hpp"
+#include "deflash/dds/serialized.hpp"
+#include "deflash/io/point_cloud_io.hpp"
+#include "deflash/service/job_result.hpp"
+#include "deflash/service/service_main.hpp"
+
+namespace fs = std::filesystem;
+using namespace deflash;
+
+namespace {
+
+int verify(const fs::path& directory) {
+  const audit::ChainVerdict verdict = audit::verify(directory);
+  for (const audit::FileVerdict& file : verdict.files) {
+    std::cout << (file.problems.empty() ? "ok      " : "FAILED  ") << file.file.filename().string() << "  #"
+              << file.index << "  " << file.messages << " messages  sha256 " << file.sha256 << "\n";
+    for (const std::string& problem : file.problems) std::cout << "        " << problem << "\n";
+  }
+  for (const std::string& problem : verdict.problems) std::cout << "FAILED  " << problem << "\n";
+  for (const std::string& warning : verdict.warnings) std::cout << "warning " << warning << "\n";
+  if (!verdict.ok()) {
+    std::cout << "the recording in " << directory.string() << " is NOT intact\n";
+    return 1;
+  }
+  std::cout << verdict.files.size() << " files intact, chain unbroken; head sha256 " << verdict.head_sha256
+            << " (keep it elsewhere: it vouches for the newest file)\n";
+  return 0;
+}
+
+std::string utc_time(std::uint64_t ns) {
+  const auto seconds = static_cast<std::time_t>(ns / 1000000000u);
+  std::tm utc{};
+  gmtime_r(&seconds, &utc);
+  char text[32];
+  std::strftime(text, sizeof text, "%Y-%m-%dT%H:%M:%S", &utc);
+  char out[48];
+  std::snprintf(out, sizeof out, "%s.%03uZ", text, static_cast<unsigned>((ns / 1000000u) % 1000u));
+  return out;
+}
+
+const char* state_name(deflash_bus_JobState state) {
+  switch (state) {
+    case deflash_bus_JOB_STATE_QUEUED: return "queued";
+    case deflash_bus_JOB_STATE_RUNNING: return "running";
+    case deflash_bus_JOB_STATE_DONE: return "done";
+    case deflash_bus_JOB_STATE_FAILED: return "failed";
+  }
+  return "unknown";
+}
+
+std::string format(const char* pattern, double a, double b = 0, double c = 0, double d = 0) {
+  char text[256];
+  std::snprintf(text, sizeof text, pattern, a, b, c, d);
+  return text;
+}
+
+std::string cloud_summary(const deflash_bus_EncodedCloud& cloud) {
+  return std::to_string(cloud.point_count) + " points in frame " + std::string(dds::bounded_view(cloud.frame_id));
+}
+
+// One line of the timeline for a sample of the job: what happened, with its key figures.
+std::string describe(const std::string& topic, const std::vector<std::uint8_t>& cdr) {
+  if (topic == deflash_bus_TOPIC_JOB_REQUEST) {
+    const dds::Deserialized<deflash_bus_JobRequest> m(cdr.data(), cdr.size());
+    std::string line = "request     part " + std::string(dds::bounded_view(m->part_number)) + ", cell " +
+                       std::string(dds::bounded_view(m->cell_id)) + ", scan '" +
+                       std::string(dds::unbounded_view(m->scan_location)) + "'";
+    if (m->reference_location && *m->reference_location)
+      line += ", reference '" + std::string(m->reference_location) + "'";
+    for (const auto& [name, value] : service::parameters_of(m->parameters)) line += ", " + name + "=" + value;
+    return line;
+  }
+  if (topic == deflash_bus_TOPIC_JOB_STATUS) {
+    const dds::Deserialized<deflash_bus_JobStatus> m(cdr.data(), cdr.size());
+    char progress[16];
+    std::snprintf(progress, sizeof progress, "%3.0f%%", double(m->progress) * 100.0);
+    std::string line = "status      " + std::string(service::stage_name(m->stage)) + " " + state_name(m->state) +
+                       " " + progress + " by " + std::string(dds::bounded_view(m->worker_id));
+    const std::string message(dds::unbounded_view(m->message));
+    if (!message.empty()) line += ": " + message;
+    return line;
+  }
+  if (topic == deflash_bus_TOPIC_SCAN) {
+    const dds::Deserialized<deflash_bus_ScanSample> m(cdr.data(), cdr.size());
+    return "scan        " + cloud_summary(m->scan) + " (" + std::to_string(m->points_read) + " read, " +
+           std::to_string(m->points_removed) + " removed) from '" + std::string(dds::unbounded_view(m->job.scan_source)) +
+           "', model " + std::string(dds::bounded_view(m->job.model_id));
+  }
+  if (topic == deflash_bus_TOPIC_ALIGNED_SCAN) {
+    const dds::Deserialized<deflash_bus_AlignedScan> m(cdr.data(), cdr.size());
+    const auto& q = m->quality;
+    std::string line = format("registered  fitness %.4f, inlier RMSE %.4f mm, %g ICP iterations, t_reference_to_scan "
+                              "(%.3f",
+                              q.fitness, q.inlier_rmse_mm, q.icp_iterations, m->T_reference_to_scan[3]) +
+                       format(", %.3f, %.3f) mm: ", m->T_reference_to_scan[7], m->T_reference_to_scan[11]) +
+                       (q.accepted ? "accepted" : "REJECTED: " + std::string(dds::unbounded_view(q.rejection_reason)));
+    return line;
+  }
+  if (topic == deflash_bus_TOPIC_FLASH_REPORT) {
+    const dds::Deserialized<deflash_bus_FlashReport> m(cdr.data(), cdr.size());
+    return "flash       " + std::to_string(m->flash_points) + " flash points in " + std::to_string(m->regions._length) +
+           " regions; height mean " + format("%.3f mm, p95 %.3f mm, max %.3f mm (tolerance %.3f mm)", m->height.mean_mm,
+                                             m->height.p95_mm, m->height.max_mm, m->tolerance_mm);
+  }
+  if (topic == deflash_bus_TOPIC_GRINDING_PATH) {
+    const dds::Deserialized<deflash_bus_GrindingPath> m(cdr.data(), cdr.size());
+    if (!m->has_path) return "path        none: " + std::string(dds::unbounded_view(m->note));
+    return "path        " + format("%.1f mm, degree %g, %g control points; E_avg %.4f", m->length_mm, m->degree,
+                                   double(m->control_points._length), m->e_avg_mm) +
+           format(" mm, E_rms %.4f mm, E_max %.4f mm (limit %.3f mm) in frame ", m->e_rms_mm, m->e_max_mm,
+                  m->validation_limit_mm) +
+           std::string(dds::bounded_view(m->frame)) + (m->validation_passed ? ": passed" : ": FAILED validation");
+  }
+  if (topic == deflash_bus_TOPIC_ROBOT_PROGRAM) {
+    const dds::Deserialized<deflash_bus_RobotProgram> m(cdr.data(), cdr.size());
+    return "program     " + std::string(dds::bounded_view(m->language)) + " module " +
+           std::string(dds::bounded_view(m->module_name)) + ", " + std::to_string(m->target_count) +
+           " targets in frame " + std::string(dds::bounded_view(m->frame)) +
+           format(", %.2f mm apart, %.0f mm/s; calibration ", m->spacing_mm, m->speed_mm_s) +
+           std::string(dds::unbounded_view(m->calibration_id)) + "; written to " +
+           std::string(dds::unbounded_view(m->program_file));
+  }
+  if (topic == deflash_bus_TOPIC_EXECUTION_REPORT) {
+    const dds::Deserialized<deflash_bus_ExecutionReport> m(cdr.data(), cdr.size());
+    static const char* const states[] = {"program ready", "running", "completed", "aborted"};
+    return std::string("execution   ") + states[m->state] + " by " + std::string(dds::bounded_view(m->worker_id)) + ": " +
+           std::string(dds::unbounded_view(m->message));
+  }
+  if (topic == deflash_bus_TOPIC_POINT_CLOUD) {
+    const dds::Deserialized<deflash_bus_PointCloudSample> m(cdr.data(), cdr.size());
+    return "cloud       role " + std::string(dds::bounded_view(m->role)) + ", " + cloud_summary(m->cloud);
+  }
+  return topic;
+}
+
+int job(const std::string& job_id, const fs::path& directory, const std::string& extract) {
+  const std::vector<fs::path> files = audit::chain_files(directory);
+  require(!files.empty(), "no recording files in " + directory.string());
+  service::JobResult result(job_id);
+  std::set<std::string> model_ids;
+  std::vector<std::pair<std::string, std::vector<std::uint8_t>>> references;  // topic, cdr: models, in order
+  std::size_t events = 0;
+  PointCloud scan;
+  bool have_scan = false;
+  const std::vector<std::string> problems =
+      audit::read_recording(files, [&](const std::string& topic, const mcap::MessageView& message) {
+        if (topic.empty() || topic == deflash_bus_TOPIC_WORKER_HEARTBEAT) return;
+        const std::vector<std::uint8_t> cdr(message.data, message.data + message.size);
+        const bus::SampleKeys keys = bus::keys_of(topic, cdr);
+        if (topic == deflash_bus_TOPIC_REFERENCE_MODEL) {
+          references.emplace_back(keys.model_id, cdr);
+          return;
+        }
+        if (keys.job_id != job_id) return;
+        if (!keys.model_id.empty()) model_ids.insert(keys.model_id);
+        ++events;
+        std::cout << utc_time(message.log_time_ns) << "  " << describe(topic, cdr) << "\n";
+        if (extract.empty()) return;
+        if (topic == deflash_bus_TOPIC_JOB_STATUS) {
+          result.add(service::record_of(dds::Deserialized<deflash_bus_JobStatus>(cdr.data(), cdr.size()).get()));
+        } else if (topic == deflash_bus_TOPIC_SCAN) {
+          scan = bus::decode(dds::Deserialized<deflash_bus_ScanSample>(cdr.data(), cdr.size())->scan);
+          have_scan = true;
+        } else if (topic == deflash_bus_TOPIC_ALIGNED_SCAN) {
+          result.add(dds::Deserialized<deflash_bus_AlignedScan>(cdr.data(), cdr.size()).get());
+        } else if (topic == deflash_bus_TOPIC_FLASH_REPORT) {
+          result.add(dds::Deserialized<deflash_bus_FlashReport>(cdr.data(), cdr.size()).get());
+        } else if (topic == deflash_bus_TOPIC_GRINDING_PATH) {
+          result.add(dds::Deserialized<deflash_bus_GrindingPath>(cdr.data(), cdr.size()).get());
+        } else if (topic == deflash_bus_TOPIC_ROBOT_PROGRAM) {
+          result.add(dds::Deserialized<deflash_bus_RobotProgram>(cdr.data(), cdr.size()).get());
+        }
+      });
+  for (const auto& [model_id, cdr] : references) {
+    if (model_ids.count(model_id)) std::cout << "reference model " << model_id << " is in the recording\n";
+  }
+  for (const std::string& problem : problems) std::cerr << "deflash-audit: " << problem << "\n";
+  if (events == 0) {
+    std::cerr << "deflash-audit: job " << job_id << " is not in the recording in " << directory.string() << "\n";
+    return 1;
+  }
+  if (!extract.empty()) {
+    bool ok = false;
+    const std::vector<fs::path> written = result.write(extract, ok);
+    if (have_scan) io::write_ply(scan, fs::path(extract) / "scan.ply");
+    for (const auto& [model_id, cdr] : references) {
+      if (!model_ids.count(model_id)) continue;
+      const dds::Deserialized<deflash_bus_ReferenceModel> model(cdr.data(), cdr.size());
+      io::write_ply(bus::decode(model->vertices), fs::path(extract) / "reference_vertices.ply");
+    }
+    for (const fs::path& file : written) std::cout << "wrote " << file.string() << "\n";
+    if (have_scan) std::cout << "wrote " << (fs::path(extract) / "scan.ply").string() << "\n";
+  }
+  return problems.empty() ? 0 : 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"deflash-audit: checks an audit recording and shows what it holds of a job", "deflash-audit"};
+  app.require_subcommand(1);
+  std::string directory, job_id, extract;
+  CLI::App* verify_cmd = app.add_subcommand("verify", "check every CRC, every digest and the chain of a recording");
+  verify_cmd->add_option("dir", directory, "recording directory")->required();
+  CLI::App* job_cmd = app.add_subcommand("job", "the timeline of one job: request, every status, the results");
+  job_cmd->add_option("job", job_id, "job id")->required();
+  job_cmd->add_option("--dir", directory, "recording directory")->required();
+  job_cmd->add_option("--extract", extract,
+                      "write the job's report.json, clouds (scan.ply, flash.ply), images and robot program here");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  try {
+    if (*verify_cmd) return verify(directory);
+    return job(job_id, directory, extract);
+  } catch (const std::exception& error) {
+    std::cerr << "deflash-audit: " << error.what() << "\n";
+    return 2;
+  }
+}

@@ -1,0 +1,176 @@
+// deflash-replay: puts recorded samples back on the bus, with their original spacing (or faster).
+//
+//   deflash-replay RECORDING... [--topic T]... [--job JOB] [--rate X]
+//
+// RECORDING is a recording directory (its chain in order) or MCAP files. --job keeps the job's samples
+// and the reference models they name. Heartbeats are replayed only when named with --topic: old ones would
+// announce workers that are gone. To re-run a recorded job through a cell, replay what its first stage
+// produced:  deflash-replay DIR --job J --topic deflash_scan --topic deflash_reference_model
+#include <dds/dds.h>
+
+#include <chrono>
+#include <filesystem>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <set>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "deflash/audit/chain.hpp"
+#include "deflash/bus/sample_keys.hpp"
+#include "deflash/core/error.hpp"
+#include "deflash/dds/catalog.hpp"
+#include "deflash/dds/serialized.hpp"
+#include "deflash/service/bus_settings.hpp"
+#include "deflash/service/service_main.hpp"
+
+namespace fs = std::filesystem;
+using namespace deflash;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+struct ReplaySettings {
+  std::vector<std::string> paths;
+  std::vector<std::string> topics;
+  std::string job_id;
+  double rate = 1.0;
+  double reader_timeout_s = 10;
+  bool original_timestamps = false;
+};
+
+// A writer per topic, created when the topic's first sample is due: it waits until the bus has a reader
+// for it, since volatile topics would otherwise go nowhere.
+class Writers {
+ public:
+  Writers(const dds::Participant& participant, double reader_timeout_s)
+      : participant_(participant), reader_timeout_s_(reader_timeout_s) {}
+
+  dds::SerializedWriter& for_topic(const std::string& name) {
+    auto it = writers_.find(name);
+    if (it != writers_.end()) return *it->second;
+    const dds::TopicEntry* entry = dds::find_bus_topic(name);
+    require(entry != nullptr, "the recording has a channel '" + name + "', which is not a deflash topic");
+    topics_.push_back(std::make_unique<dds::AnyTopic>(participant_, *entry));
+    auto writer = std::make_unique<dds::SerializedWriter>(participant_, *topics_.back(), entry->writer_qos);
+    if (!writer->wait_for_readers(1, std::chrono::milliseconds(static_cast<long long>(reader_timeout_s_ * 1000)))) {
+      std::cerr << "deflash-replay: no reader of " << name << " on the bus after " << reader_timeout_s_
+                << " s; writing anyway\n";
+    }
+    return *writers_.emplace(name, std::move(writer)).first->second;
+  }
+
+  bool wait_for_acks(std::chrono::seconds timeout) {
+    bool all = true;
+    for (auto& [name, writer] : writers_) all = writer->wait_for_acks(timeout) && all;
+    return all;
+  }
+
+ private:
+  const dds::Participant& participant_;
+  double reader_timeout_s_;
+  std::vector<std::unique_ptr<dds::AnyTopic>> topics_;
+  std::map<std::string, std::unique_ptr<dds::SerializedWriter>> writers_;
+};
+
+int replay(const service::BusSettings& bus_settings, const ReplaySettings& settings) {
+  for (const std::string& name : settings.topics) {
+    require(dds::find_bus_topic(name) != nullptr, "--topic " + name + ": not a deflash topic");
+  }
+  std::vector<fs::path> paths(settings.paths.begin(), settings.paths.end());
+  const std::vector<fs::path> files = audit::recording_files(paths);
+  const std::set<std::string> topics(settings.topics.begin(), settings.topics.end());
+  const auto topic_selected = [&](const std::string& topic) {
+    if (topic.empty()) return false;
+    if (topics.empty()) return topic != deflash_bus_TOPIC_WORKER_HEARTBEAT;
+    return topics.count(topic) > 0;
+  };
+
+  // The reference models the job names, to replay with it.
+  std::set<std::string> model_ids;
+  if (!settings.job_id.empty()) {
+    audit::read_recording(files, [&](const std::string& topic, const mcap::MessageView& message) {
+      if (topic.empty() || topic == deflash_bus_TOPIC_WORKER_HEARTBEAT || topic == deflash_bus_TOPIC_REFERENCE_MODEL) return;
+      const bus::SampleKeys keys = bus::keys_of(topic, std::vector<std::uint8_t>(message.data, message.data + message.size));
+      if (keys.job_id == settings.job_id && !keys.model_id.empty()) model_ids.insert(keys.model_id);
+    });
+  }
+  const auto job_selected = [&](const std::string& topic, const std::vector<std::uint8_t>& cdr) {
+    if (settings.job_id.empty()) return true;
+    if (topic == deflash_bus_TOPIC_WORKER_HEARTBEAT) return false;
+    const bus::SampleKeys keys = bus::keys_of(topic, cdr);
+    return keys.job_id == settings.job_id || (keys.job_id.empty() && model_ids.count(keys.model_id) > 0);
+  };
+
+  const std::atomic<bool>& stop = service::stop_on_signals();
+  service::BusConnection bus(bus_settings);
+  Writers writers(bus.participant, settings.reader_timeout_s);
+  std::map<std::string, std::uint64_t> counts;
+  std::uint64_t first_log_time = 0;
+  Clock::time_point started;
+  const std::vector<std::string> problems =
+      audit::read_recording(files, [&](const std::string& topic, const mcap::MessageView& message) {
+        if (stop || !topic_selected(topic)) return;
+        const std::vector<std::uint8_t> cdr(message.data, message.data + message.size);
+        if (!job_selected(topic, cdr)) return;
+        dds::SerializedWriter& writer = writers.for_topic(topic);
+        if (first_log_time == 0) {
+          first_log_time = message.log_time_ns;
+          started = Clock::now();
+        } else if (settings.rate > 0 && message.log_time_ns > first_log_time) {
+          const auto offset = std::chrono::nanoseconds(
+              static_cast<long long>(double(message.log_time_ns - first_log_time) / settings.rate));
+          std::this_thread::sleep_until(started + offset);
+        }
+        writer.write(cdr, settings.original_timestamps ? static_cast<dds_time_t>(message.publish_time_ns) : dds_time());
+        ++counts[topic];
+      });
+  for (const std::string& problem : problems) std::cerr << "deflash-replay: " << problem << "\n";
+  const bool acknowledged = writers.wait_for_acks(std::chrono::seconds(30));
+  std::uint64_t total = 0;
+  for (const auto& [topic, count] : counts) {
+    std::cout << topic << ": " << count << " samples\n";
+    total += count;
+  }
+  std::cout << "replayed " << total << " samples from " << files.size() << " file(s)"
+            << (acknowledged ? "" : "; not every reader acknowledged them within 30 s") << "\n";
+  if (total == 0) {
+    std::cerr << "deflash-replay: nothing in the recording matched the selection\n";
+    return 1;
+  }
+  return problems.empty() && acknowledged ? 0 : 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"deflash-replay: republishes recorded samples with their original spacing", "deflash-replay"};
+  std::string bus_config;
+  int domain = -1;
+  ReplaySettings settings;
+  app.add_option("recording", settings.paths, "recording directories or MCAP files, in order")->required();
+  app.add_option("--topic", settings.topics, "replay only this topic (repeatable; default: all but heartbeats)");
+  app.add_option("--job", settings.job_id, "replay only this job's samples and the reference models they name");
+  app.add_option("--rate", settings.rate, "speed-up against the recorded spacing; 0: as fast as the bus takes them")
+      ->check(CLI::Range(0.0, 1e6));
+  app.add_option("--reader-timeout", settings.reader_timeout_s, "seconds to wait for a reader of each topic");
+  app.add_flag("--original-timestamps", settings.original_timestamps,
+               "write with the recorded source timestamps (default: now)");
+  app.add_option("--bus-config", bus_config, "Cyclone DDS configuration URI (default: $CYCLONEDDS_URI, else the cell's)");
+  app.add_option("--domain", domain, "DDS domain id")->check(CLI::Range(0, 231));
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  try {
+    return replay(service::find_bus(bus_config, domain, DEFLASH_CHECKOUT_DIR), settings);
+  } catch (const std::exception& error) {
+    std::cerr << "deflash-replay: " << error.what() << "\n";
+    return 2;
+  }
+}
