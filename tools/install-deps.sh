@@ -18,6 +18,11 @@ packages=(
   libssl-dev                           # SHA-256 digests of audit recordings (libcrypto)
 )
 
+# Node.js runs the independent MCAP reader of the audit tests (tests/audit/reader, npm packages); any
+# node >= 18 does, so Debian's is installed only when the machine has none.
+command -v node >/dev/null 2>&1 || packages+=(nodejs)
+command -v npm >/dev/null 2>&1 || packages+=(npm)
+
 missing=()
 for package in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$package" 2>/dev/null | grep -q "install ok installed" || missing+=("$package")

@@ -2,12 +2,15 @@
 //
 //   deflash-audit verify DIR                       every file intact and in its place; exit 0, else 1
 //   deflash-audit job JOB --dir DIR [--extract OUT]   the job's timeline; its results as files
+//   deflash-audit info DIR                         per topic: samples, bytes, time span; files and sizes
 //
 // Samples are decoded offline with the bus contract's own type support: no bus is needed.
+#include <algorithm>
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
 #include <iostream>
+#include <map>
 #include <set>
 #include <string>
 #include <vector>
@@ -45,6 +48,42 @@ int verify(const fs::path& directory) {
   std::cout << verdict.files.size() << " files intact, chain unbroken; head sha256 " << verdict.head_sha256
             << " (keep it elsewhere: it vouches for the newest file)\n";
   return 0;
+}
+
+std::string utc_time(std::uint64_t ns);
+
+int info(const fs::path& directory) {
+  const std::vector<fs::path> files = audit::chain_files(directory);
+  require(!files.empty(), "no recording files in " + directory.string());
+  struct TopicTotals {
+    std::uint64_t samples = 0, bytes = 0;
+  };
+  std::map<std::string, TopicTotals> topics;
+  std::uint64_t first = 0, last = 0, samples = 0, bytes = 0, file_bytes = 0;
+  const std::vector<std::string> problems =
+      audit::read_recording(files, [&](const std::string& topic, const mcap::MessageView& message) {
+        TopicTotals& totals = topics[topic];
+        ++totals.samples;
+        totals.bytes += message.size;
+        ++samples;
+        bytes += message.size;
+        if (first == 0 || message.log_time_ns < first) first = message.log_time_ns;
+        last = std::max(last, message.log_time_ns);
+      });
+  for (const fs::path& file : files) file_bytes += fs::file_size(file);
+  std::printf("%-28s %10s %14s\n", "topic", "samples", "bytes");
+  for (const auto& [topic, totals] : topics) {
+    std::printf("%-28s %10llu %14llu\n", topic.c_str(), static_cast<unsigned long long>(totals.samples),
+                static_cast<unsigned long long>(totals.bytes));
+  }
+  const double span_s = double(last - first) / 1e9;
+  std::printf("%zu files, %llu samples, %.1f MB as serialized in %.1f MB of files (%.2fx); log times %s to %s "
+              "(%.3f s, %.1f MB/s)\n",
+              files.size(), static_cast<unsigned long long>(samples), double(bytes) / 1e6, double(file_bytes) / 1e6,
+              file_bytes > 0 ? double(bytes) / double(file_bytes) : 0.0, utc_time(first).c_str(), utc_time(last).c_str(),
+              span_s, span_s > 0 ? double(bytes) / 1e6 / span_s : 0.0);
+  for (const std::string& problem : problems) std::cerr << "deflash-audit: " << problem << "\n";
+  return problems.empty() ? 0 : 1;
 }
 
 std::string utc_time(std::uint64_t ns) {
@@ -222,6 +261,8 @@ int main(int argc, char** argv) {
   std::string directory, job_id, extract;
   CLI::App* verify_cmd = app.add_subcommand("verify", "check every CRC, every digest and the chain of a recording");
   verify_cmd->add_option("dir", directory, "recording directory")->required();
+  CLI::App* info_cmd = app.add_subcommand("info", "what a recording holds, per topic");
+  info_cmd->add_option("dir", directory, "recording directory")->required();
   CLI::App* job_cmd = app.add_subcommand("job", "the timeline of one job: request, every status, the results");
   job_cmd->add_option("job", job_id, "job id")->required();
   job_cmd->add_option("--dir", directory, "recording directory")->required();
@@ -234,6 +275,7 @@ int main(int argc, char** argv) {
   }
   try {
     if (*verify_cmd) return verify(directory);
+    if (*info_cmd) return info(directory);
     return job(job_id, directory, extract);
   } catch (const std::exception& error) {
     std::cerr << "deflash-audit: " << error.what() << "\n";

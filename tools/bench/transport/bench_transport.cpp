@@ -45,6 +45,7 @@ struct Options {
   int domain = -1;  // -1: derived from the parent's pid
   std::string config = std::string("file://") + DEFLASH_LOOPBACK_CONFIG;
   unsigned timeout_s = 60;  // per wait: matching, and the longest gap between samples
+  std::uint32_t readers = 1;  // publisher: matched readers to wait for before the first sample
   // crc32: recompute the payload's CRC-32 (zlib, ~2 GB/s on one core here) and compare with payload_crc32.
   // compare: memcmp against the expected payload (~10 GB/s), to see how much the check itself costs.
   std::string verify = "crc32";
@@ -83,8 +84,9 @@ int run_publisher(const Options& options) {
   Participant participant(domain.id());
   Topic<deflash_bus_PointCloudSample> topic(participant);
   Writer<deflash_bus_PointCloudSample> writer(participant, topic, qos::point_clouds());
-  if (!writer.wait_for_readers(1, seconds(options.timeout_s))) {
-    std::fprintf(stderr, "bench_transport publisher: no subscriber matched within %u s\n", options.timeout_s);
+  if (!writer.wait_for_readers(options.readers, seconds(options.timeout_s))) {
+    std::fprintf(stderr, "bench_transport publisher: fewer than %u readers matched within %u s\n", options.readers,
+                 options.timeout_s);
     return 1;
   }
 
@@ -237,6 +239,8 @@ int main(int argc, char** argv) {
   app.add_option("--domain", options.domain, "DDS domain id (default: from the pid, 100..227)")
       ->check(CLI::Range(0, 231));
   app.add_option("--config", options.config, "Cyclone DDS configuration (URI list, as CYCLONEDDS_URI)");
+  app.add_option("--readers", options.readers, "publisher: readers to wait for (a recorder besides the subscriber)")
+      ->check(CLI::Range(1u, 64u));
   app.add_option("--timeout", options.timeout_s, "seconds to wait for matching and between samples");
   app.add_option("--verify", options.verify, "payload check: crc32 (CRC-32 vs payload_crc32) or compare (memcmp)")
       ->check(CLI::IsMember({"crc32", "compare"}));
