@@ -198,3 +198,92 @@ TEST(Chain, ARecorderKilledMidFileIsCompletedByTheNextStart) {
 
 }  // namespace
 }  // namespace deflash::testing
+
+namespace deflash::testing {
+namespace {
+
+TEST(Chain, FilesAreInIndexOrderBeyondSixDigits) {
+  ScratchDir work;
+  for (const char* name : {"deflash-1000000-20261213T000002Z.mcap", "deflash-999999-20261213T000001Z.mcap",
+                           "deflash-000010-20261213T000000Z.mcap", "deflash-000010-20261213T000000Z.mcap.sha256",
+                           "notes.txt", "deflash-000011-20261213T000000Z.mcap.active"}) {
+    std::ofstream(work.path() / name) << "x";
+  }
+  const std::vector<fs::path> files = audit::chain_files(work.path());
+  ASSERT_EQ(files.size(), 3u);
+  EXPECT_EQ(files[0].filename(), "deflash-000010-20261213T000000Z.mcap");
+  EXPECT_EQ(files[1].filename(), "deflash-999999-20261213T000001Z.mcap");
+  EXPECT_EQ(files[2].filename(), "deflash-1000000-20261213T000002Z.mcap");
+}
+
+TEST(Chain, AFileCutBeforeItsFirstSampleIsRemovedAndItsIndexReused) {
+  ScratchDir work;
+  TestBus bus;
+  const fs::path dir = work.path() / "recording";
+  fs::create_directories(dir);
+  std::ofstream(dir / "deflash-000001-20261213T000000Z.mcap.active") << "";  // killed right after creating it
+  {
+    RecorderProcess recorder(bus, dir, work.path());
+    publish_statuses(bus, 5, "job-");
+    ASSERT_EQ(recorder.stop(), 0) << recorder.log();
+    EXPECT_NE(recorder.log().find("before its first sample: removed"), std::string::npos) << recorder.log();
+  }
+  const std::vector<fs::path> files = audit::chain_files(dir);
+  ASSERT_EQ(files.size(), 1u);
+  EXPECT_EQ(files[0].filename().string().substr(0, 15), "deflash-000001-");
+  EXPECT_EQ(verify(dir, work.path() / "verify.log").code, 0);
+}
+
+TEST(Chain, RecoverRefusesALiveRecordingAndItsOwnInputAsOutput) {
+  ScratchDir work;
+  TestBus bus;
+  const fs::path dir = work.path() / "recording";
+  RecorderProcess recorder(bus, dir, work.path());
+  publish_statuses(bus, 5, "job-");
+  fs::path active;
+  for (const auto& entry : fs::directory_iterator(dir))
+    if (entry.path().extension() == ".active") active = entry.path();
+  ASSERT_FALSE(active.empty());
+  std::string output;
+  EXPECT_EQ(run_tool({tool_exe("deflash-recorder").string(), "recover", active.string()}, work.path() / "r1.log", &output), 2);
+  EXPECT_NE(output.find("a recorder is writing"), std::string::npos) << output;
+  EXPECT_TRUE(fs::exists(active));
+  EXPECT_EQ(run_tool({tool_exe("deflash-recorder").string(), "recover", active.string(), "--out", active.string()},
+                     work.path() / "r2.log", &output),
+            2);
+  EXPECT_NE(output.find("is the input file itself"), std::string::npos) << output;
+  EXPECT_GT(fs::file_size(active), 0u);
+  ASSERT_EQ(recorder.stop(), 0) << recorder.log();
+  EXPECT_EQ(verify(dir, work.path() / "verify.log").code, 0);
+}
+
+TEST(Chain, AKnownHeadDigestCatchesTheRemovalOfTheNewestFile) {
+  ScratchDir work;
+  TestBus bus;
+  const fs::path dir = work.path() / "recording";
+  {
+    RecorderProcess recorder(bus, dir, work.path(), {"--max-file-size-mb", "0.1", "--chunk-size-kb", "32"});
+    publish_statuses(bus, 200, "job-");
+    ASSERT_EQ(recorder.stop(), 0) << recorder.log();
+    // The recorder logs every digest as it closes a file: the head is known outside the directory.
+    const std::vector<fs::path> files = audit::chain_files(dir);
+    ASSERT_GE(files.size(), 2u);
+    EXPECT_NE(recorder.log().find("closed " + files.back().filename().string() + " sha256 " +
+                                  audit::sha256_of_file(files.back())),
+              std::string::npos)
+        << recorder.log();
+  }
+  const std::vector<fs::path> files = audit::chain_files(dir);
+  const std::string head = audit::sha256_of_file(files.back());
+  fs::remove(files.back());
+  fs::remove(files.back().string() + ".sha256");
+  EXPECT_EQ(verify(dir, work.path() / "verify-plain.log").code, 0) << "nothing inside the directory shows it";
+  std::string output;
+  EXPECT_EQ(run_tool({tool_exe("deflash-audit").string(), "verify", dir.string(), "--head", head},
+                     work.path() / "verify-head.log", &output),
+            1);
+  EXPECT_NE(output.find("no file has the known head digest"), std::string::npos) << output;
+}
+
+}  // namespace
+}  // namespace deflash::testing

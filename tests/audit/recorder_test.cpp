@@ -3,6 +3,8 @@
 // chunks all come back; under load every published sample is recorded.
 #include <gtest/gtest.h>
 
+#include <signal.h>
+
 #include <atomic>
 #include <nlohmann/json.hpp>
 #include <random>
@@ -323,6 +325,75 @@ TEST(Recorder, UnderLoadEverySamplePublishedIsRecorded) {
   EXPECT_TRUE(payload_digests.empty());
   EXPECT_NE(recorder.log().find("recorded " + std::to_string(3 * kJobs) + " samples"), std::string::npos)
       << recorder.log();
+}
+
+}  // namespace
+}  // namespace deflash::testing
+
+namespace deflash::testing {
+namespace {
+
+TEST(Recorder, AFullDiskStopsItWithTheReasonInsteadOfHanging) {
+  ScratchDir work;
+  TestBus bus;
+  const fs::path dir = work.path() / "recording";
+  fs::create_directories(dir);
+  // A file-size limit of 3 MB stands in for a full disk: writes beyond it fail (EFBIG, SIGXFSZ ignored).
+  const fs::path ready = work.path() / "recorder.ready";
+  ChildProcess recorder({"/bin/bash", "-c",
+                         "trap '' XFSZ; ulimit -f 3000; exec '" + tool_exe("deflash-recorder").string() + "' record --dir '" +
+                             dir.string() + "' --domain " + std::to_string(bus.domain) + " --bus-config '" + bus.config +
+                             "' --queue-mb 4 --ready-file '" + ready.string() + "'"},
+                        work.path() / "recorder.log");
+  for (int i = 0; i < 600 && !fs::exists(ready); ++i) std::this_thread::sleep_for(20ms);
+  ASSERT_TRUE(fs::exists(ready)) << recorder.log_text();
+  {
+    Publisher<deflash_bus_PointCloudSample> clouds(bus.participant);
+    try {
+      for (int i = 0; i < 12; ++i) {
+        std::vector<std::uint8_t> payload = random_bytes(1'000'000, unsigned(i));
+        clouds.writer.write(cloud_sample("full-" + std::to_string(i), payload));
+      }
+    } catch (const std::exception&) {
+      // Held back by a recorder that can no longer write: expected once it has stopped.
+    }
+  }
+  ::kill(recorder.pid(), SIGTERM);
+  const int code = recorder.wait(60s);
+  EXPECT_EQ(code, 1) << recorder.log_text();
+  EXPECT_NE(recorder.log_text().find("writing the recording failed"), std::string::npos) << recorder.log_text();
+  EXPECT_NE(recorder.log_text().find("File too large"), std::string::npos) << recorder.log_text();
+}
+
+TEST(Recorder, ASlowDiskHoldsTheWritersBackAndLosesNothing) {
+  ScratchDir work;
+  TestBus bus;
+  const fs::path dir = work.path() / "recording";
+  // A small queue, small reader histories and slow compression: the recorder is the bottleneck.
+  RecorderProcess recorder(bus, dir, work.path(),
+                           {"--queue-mb", "2", "--reader-max-samples", "2", "--zstd-level", "16", "--chunk-size-kb", "256"});
+  Publisher<deflash_bus_PointCloudSample> clouds(bus.participant);
+  constexpr int kClouds = 30;
+  std::map<std::string, std::string> digests;
+  for (int i = 0; i < kClouds; ++i) {
+    std::vector<std::uint8_t> payload = random_bytes(1'000'000, unsigned(100 + i));
+    const std::string job_id = "slow-" + std::to_string(i);
+    digests[job_id] = fnv1a64(payload.data(), payload.size());
+    clouds.writer.write(cloud_sample(job_id, payload));
+  }
+  EXPECT_TRUE(clouds.writer.wait_for_acks(120s));
+  std::this_thread::sleep_for(300ms);
+  ASSERT_EQ(recorder.stop(), 0) << recorder.log();
+  int recorded = 0;
+  for (const RecordedMessage& m : read_messages(audit::chain_files(dir))) {
+    if (m.topic != "deflash_point_cloud") continue;
+    const dds::Deserialized<deflash_bus_PointCloudSample> cloud(m.cdr.data(), m.cdr.size());
+    const std::string job_id(dds::bounded_view(cloud->job_id));
+    EXPECT_EQ(fnv1a64(cloud->cloud.payload._buffer, cloud->cloud.payload._length), digests[job_id]) << job_id;
+    EXPECT_EQ(job_id, "slow-" + std::to_string(recorded)) << "in order";
+    ++recorded;
+  }
+  EXPECT_EQ(recorded, kClouds);
 }
 
 }  // namespace

@@ -18,18 +18,6 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-// A RAPID module without its comment lines (they carry the time it was written).
-std::string without_comments(const std::string& module) {
-  std::istringstream in(module);
-  std::string line, kept;
-  while (std::getline(in, line)) {
-    const auto first = line.find_first_not_of(' ');
-    if (first != std::string::npos && line[first] == '!') continue;
-    kept += line + "\n";
-  }
-  return kept;
-}
-
 bool gateway_done(const std::vector<StatusEvent>& events, const std::string& job_id) {
   for (const StatusEvent& e : events) {
     if (e.job_id == job_id && e.stage == deflash_bus_STAGE_ROBOT_GATEWAY && e.state == deflash_bus_JOB_STATE_DONE)

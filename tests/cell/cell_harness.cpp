@@ -6,6 +6,7 @@
 
 #include <cstdlib>
 #include <fstream>
+#include <sstream>
 
 #include "deflash/dds/bus_types.hpp"
 #include "deflash/dds/fields.hpp"
@@ -21,6 +22,17 @@ fs::path source_dir() {
 }
 
 fs::path calibration_file() { return source_dir() / "deploy/config/calibration.example.yaml"; }
+
+std::string without_comments(const std::string& module) {
+  std::istringstream in(module);
+  std::string line, kept;
+  while (std::getline(in, line)) {
+    const auto first = line.find_first_not_of(' ');
+    if (first != std::string::npos && line[first] == '!') continue;
+    kept += line + "\n";
+  }
+  return kept;
+}
 
 fs::path tool_exe(const std::string& name) { return fs::path(DEFLASH_TEST_BINARY_DIR) / "tools" / name / name; }
 

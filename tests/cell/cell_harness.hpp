@@ -106,4 +106,7 @@ std::filesystem::path source_dir();
 std::filesystem::path calibration_file();
 std::filesystem::path tool_exe(const std::string& name);  // build/tools/<name>/<name>
 
+// A RAPID module without its comment lines: they name the job and the time, which differ between runs.
+std::string without_comments(const std::string& module);
+
 }  // namespace deflash::testing

@@ -22,18 +22,6 @@ std::string read_file(const fs::path& file) {
   return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
 }
 
-// A RAPID module without its comment lines (they name the job, which differs between the two runs).
-std::string without_comments(const std::string& module) {
-  std::istringstream in(module);
-  std::string line, kept;
-  while (std::getline(in, line)) {
-    const auto first = line.find_first_not_of(' ');
-    if (first != std::string::npos && line[first] == '!') continue;
-    kept += line + "\n";
-  }
-  return kept;
-}
-
 // What may differ between the cell and the command: wall times, and the files as each names them.
 json comparable(json report) {
   report.erase("timings_ms");

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstring>
 #include <set>
 #include <string>
 #include <thread>
@@ -52,25 +53,44 @@ TEST(Catalog, DescribesThePoliciesAPresetSets) {
   }
 }
 
-TEST(Serialized, TakenBytesWrittenBackArriveAsTheSameSample) {
-  TwoProcesses bus;  // through UDP, so the bytes are the ones on the wire
-  const TopicEntry& entry = *find_bus_topic("deflash_job_status");
-  Topic<deflash_bus_JobStatus> typed_topic(bus.first);
-  Writer<deflash_bus_JobStatus> typed_writer(bus.first, typed_topic, entry.writer_qos);
-  AnyTopic any_topic(bus.second, entry);
-  SerializedReader raw_reader(bus.second, any_topic, entry.reader_qos);
-  ASSERT_TRUE(typed_writer.wait_for_readers(1, test::kMatchTimeout));
+// Job statuses written typed in one process and taken serialized in the other, through UDP, so that the
+// bytes are the ones on the wire.
+struct TypedToSerialized {
+  TypedToSerialized()
+      : entry(*find_bus_topic("deflash_job_status")),
+        typed_topic(bus.first),
+        typed_writer(bus.first, typed_topic, entry.writer_qos),
+        any_topic(bus.second, entry),
+        raw_reader(bus.second, any_topic, entry.reader_qos) {
+    EXPECT_TRUE(typed_writer.wait_for_readers(1, test::kMatchTimeout));
+  }
+  // Writes one status and takes it serialized (empty if it did not arrive within 5 s).
+  std::vector<SerializedSample> send(const deflash_bus_JobStatus& status, dds_time_t source_timestamp) {
+    typed_writer.write(status, source_timestamp);
+    std::vector<SerializedSample> samples;
+    const auto deadline = std::chrono::steady_clock::now() + 5s;
+    while (samples.empty() && std::chrono::steady_clock::now() < deadline) {
+      raw_reader.take(samples, 16);
+      std::this_thread::sleep_for(10ms);
+    }
+    return samples;
+  }
 
+  TwoProcesses bus;
+  const TopicEntry& entry;
+  Topic<deflash_bus_JobStatus> typed_topic;
+  Writer<deflash_bus_JobStatus> typed_writer;
+  AnyTopic any_topic;
+  SerializedReader raw_reader;
+};
+
+TEST(Serialized, TakenBytesWrittenBackArriveAsTheSameSample) {
+  TypedToSerialized exchange;
+  TwoProcesses& bus = exchange.bus;
+  const TopicEntry& entry = exchange.entry;
   const std::string message = "segmenting: 120k points off the surface";
   const dds_time_t source_timestamp = 1'700'000'000'000'000'777;
-  typed_writer.write(make_status("job-0042", message), source_timestamp);
-
-  std::vector<SerializedSample> samples;
-  const auto deadline = std::chrono::steady_clock::now() + 5s;
-  while (samples.empty() && std::chrono::steady_clock::now() < deadline) {
-    raw_reader.take(samples, 16);
-    std::this_thread::sleep_for(10ms);
-  }
+  const std::vector<SerializedSample> samples = exchange.send(make_status("job-0042", message), source_timestamp);
   ASSERT_EQ(samples.size(), 1u);
   EXPECT_EQ(samples[0].source_timestamp, source_timestamp);
   ASSERT_GT(samples[0].cdr.size(), 4u);
@@ -86,8 +106,8 @@ TEST(Serialized, TakenBytesWrittenBackArriveAsTheSameSample) {
   }
 
   // Back onto the bus from the second process, read typed in the first.
-  Reader<deflash_bus_JobStatus> typed_reader(bus.first, typed_topic, entry.reader_qos);
-  SerializedWriter raw_writer(bus.second, any_topic, entry.writer_qos);
+  Reader<deflash_bus_JobStatus> typed_reader(bus.first, exchange.typed_topic, entry.reader_qos);
+  SerializedWriter raw_writer(bus.second, exchange.any_topic, entry.writer_qos);
   ASSERT_TRUE(raw_writer.wait_for_readers(1, test::kMatchTimeout));
   raw_writer.write(samples[0].cdr, source_timestamp + 1);
   bool seen = false;
@@ -105,20 +125,9 @@ TEST(Serialized, TakenBytesWrittenBackArriveAsTheSameSample) {
 }
 
 TEST(Serialized, DecodingChecksTheBytes) {
-  TwoProcesses bus;
-  const TopicEntry& entry = *find_bus_topic("deflash_job_status");
-  Topic<deflash_bus_JobStatus> typed_topic(bus.first);
-  Writer<deflash_bus_JobStatus> typed_writer(bus.first, typed_topic, entry.writer_qos);
-  AnyTopic any_topic(bus.second, entry);
-  SerializedReader raw_reader(bus.second, any_topic, entry.reader_qos);
-  ASSERT_TRUE(typed_writer.wait_for_readers(1, test::kMatchTimeout));
+  TypedToSerialized exchange;
   const std::string message = "done";
-  typed_writer.write(make_status("job-7", message));
-  std::vector<SerializedSample> samples;
-  for (int i = 0; i < 500 && samples.empty(); ++i) {
-    raw_reader.take(samples, 16);
-    std::this_thread::sleep_for(10ms);
-  }
+  const std::vector<SerializedSample> samples = exchange.send(make_status("job-7", message), dds_time());
   ASSERT_EQ(samples.size(), 1u);
   const std::vector<std::uint8_t>& cdr = samples[0].cdr;
   EXPECT_EQ(bounded_view(Deserialized<deflash_bus_JobStatus>(cdr.data(), cdr.size())->job_id), "job-7");
@@ -141,9 +150,30 @@ TEST(Serialized, DecodingChecksTheBytes) {
   }
   EXPECT_THROW((Deserialized<deflash_bus_JobStatus>(long_string.data(), long_string.size())), deflash::Error);
 
-  SerializedWriter writer(bus.second, any_topic, entry.writer_qos);
+  SerializedWriter writer(exchange.bus.second, exchange.any_topic, exchange.entry.writer_qos);
   const std::vector<std::uint8_t> truncated(cdr.begin(), cdr.begin() + 12);
   EXPECT_THROW(writer.write(truncated, 1), deflash::Error);
+
+  // Every length-like field lengthened a little (the string lengths, the DHEADER): decoded or refused, never
+  // read beyond the bytes given (the sanitizer build checks).
+  std::size_t decoded = 0, refused = 0;
+  for (std::size_t offset = 4; offset + 4 <= cdr.size(); offset += 4) {
+    for (std::uint32_t delta : {1u, 2u, 3u, 4u, 7u, 8u, 12u, 16u, 21u, 24u, 64u, 1000u, 0x7fffffffu}) {
+      std::vector<std::uint8_t> mutated = cdr;
+      std::uint32_t value;
+      std::memcpy(&value, mutated.data() + offset, 4);
+      value += delta;
+      std::memcpy(mutated.data() + offset, &value, 4);
+      try {
+        const Deserialized<deflash_bus_JobStatus> sample(mutated.data(), mutated.size());
+        ++decoded;
+      } catch (const deflash::Error&) {
+        ++refused;
+      }
+    }
+  }
+  EXPECT_GT(refused, 0u);
+  EXPECT_GT(decoded + refused, 100u);
 }
 
 }  // namespace

@@ -1,6 +1,6 @@
 // deflash-audit: what an audit recording (deflash-recorder) shows.
 //
-//   deflash-audit verify DIR                       every file intact and in its place; exit 0, else 1
+//   deflash-audit verify DIR [--head SHA256]       every file intact and in its place; exit 0, else 1
 //   deflash-audit job JOB --dir DIR [--extract OUT]   the job's timeline; its results as files
 //   deflash-audit info DIR                         per topic: samples, bytes, time span; files and sizes
 //
@@ -32,8 +32,8 @@ using namespace deflash;
 
 namespace {
 
-int verify(const fs::path& directory) {
-  const audit::ChainVerdict verdict = audit::verify(directory);
+int verify(const fs::path& directory, const std::string& head) {
+  const audit::ChainVerdict verdict = audit::verify(directory, head);
   for (const audit::FileVerdict& file : verdict.files) {
     std::cout << (file.problems.empty() ? "ok      " : "FAILED  ") << file.file.filename().string() << "  #"
               << file.index << "  " << file.messages << " messages  sha256 " << file.sha256 << "\n";
@@ -97,16 +97,6 @@ std::string utc_time(std::uint64_t ns) {
   return out;
 }
 
-const char* state_name(deflash_bus_JobState state) {
-  switch (state) {
-    case deflash_bus_JOB_STATE_QUEUED: return "queued";
-    case deflash_bus_JOB_STATE_RUNNING: return "running";
-    case deflash_bus_JOB_STATE_DONE: return "done";
-    case deflash_bus_JOB_STATE_FAILED: return "failed";
-  }
-  return "unknown";
-}
-
 std::string format(const char* pattern, double a, double b = 0, double c = 0, double d = 0) {
   char text[256];
   std::snprintf(text, sizeof text, pattern, a, b, c, d);
@@ -133,7 +123,7 @@ std::string describe(const std::string& topic, const std::vector<std::uint8_t>& 
     const dds::Deserialized<deflash_bus_JobStatus> m(cdr.data(), cdr.size());
     char progress[16];
     std::snprintf(progress, sizeof progress, "%3.0f%%", double(m->progress) * 100.0);
-    std::string line = "status      " + std::string(service::stage_name(m->stage)) + " " + state_name(m->state) +
+    std::string line = "status      " + std::string(service::stage_name(m->stage)) + " " + service::state_name(m->state) +
                        " " + progress + " by " + std::string(dds::bounded_view(m->worker_id));
     const std::string message(dds::unbounded_view(m->message));
     if (!message.empty()) line += ": " + message;
@@ -192,9 +182,20 @@ std::string describe(const std::string& topic, const std::vector<std::uint8_t>& 
   return topic;
 }
 
-int job(const std::string& job_id, const fs::path& directory, const std::string& extract) {
+// Decoding trusts the bytes (docs/audit.md): only files whose CRCs and digests verify, unless told.
+bool intact(const std::vector<fs::path>& files, bool unverified) {
+  const std::vector<std::string> problems = audit::integrity_problems(files);
+  for (const std::string& problem : problems) std::cerr << "deflash-audit: " << problem << "\n";
+  if (problems.empty() || unverified) return true;
+  std::cerr << "deflash-audit: the recording is not intact; its samples are not decoded (--unverified decodes "
+               "them anyway)\n";
+  return false;
+}
+
+int job(const std::string& job_id, const fs::path& directory, const std::string& extract, bool unverified) {
   const std::vector<fs::path> files = audit::chain_files(directory);
   require(!files.empty(), "no recording files in " + directory.string());
+  if (!intact(files, unverified)) return 1;
   service::JobResult result(job_id);
   std::set<std::string> model_ids;
   std::vector<std::pair<std::string, std::vector<std::uint8_t>>> references;  // topic, cdr: models, in order
@@ -258,9 +259,13 @@ int job(const std::string& job_id, const fs::path& directory, const std::string&
 int main(int argc, char** argv) {
   CLI::App app{"deflash-audit: checks an audit recording and shows what it holds of a job", "deflash-audit"};
   app.require_subcommand(1);
-  std::string directory, job_id, extract;
+  std::string directory, job_id, extract, head;
+  bool unverified = false;
   CLI::App* verify_cmd = app.add_subcommand("verify", "check every CRC, every digest and the chain of a recording");
   verify_cmd->add_option("dir", directory, "recording directory")->required();
+  verify_cmd->add_option("--head", head,
+                         "a head digest printed by an earlier verify or logged by the recorder: it must still be "
+                         "in the chain (catches removal of the newest files)");
   CLI::App* info_cmd = app.add_subcommand("info", "what a recording holds, per topic");
   info_cmd->add_option("dir", directory, "recording directory")->required();
   CLI::App* job_cmd = app.add_subcommand("job", "the timeline of one job: request, every status, the results");
@@ -268,15 +273,16 @@ int main(int argc, char** argv) {
   job_cmd->add_option("--dir", directory, "recording directory")->required();
   job_cmd->add_option("--extract", extract,
                       "write the job's report.json, clouds (scan.ply, flash.ply), images and robot program here");
+  job_cmd->add_flag("--unverified", unverified, "decode files whose CRCs or digests do not verify");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;
   }
   try {
-    if (*verify_cmd) return verify(directory);
+    if (*verify_cmd) return verify(directory, head);
     if (*info_cmd) return info(directory);
-    return job(job_id, directory, extract);
+    return job(job_id, directory, extract, unverified);
   } catch (const std::exception& error) {
     std::cerr << "deflash-audit: " << error.what() << "\n";
     return 2;

@@ -50,17 +50,21 @@ struct Received {
 };
 
 // Samples between the bus thread and the file writer, bounded in bytes: when the disk falls behind, the bus
-// thread waits here, its readers fill, and reliable writers are held back — nothing is dropped.
+// thread waits here, the readers' histories fill (they are bounded too), and reliable writers are held
+// back; nothing is dropped.
 class Queue {
  public:
   explicit Queue(std::size_t max_bytes) : max_bytes_(max_bytes) {}
 
-  void push(Received received) {
+  // Waits for room; false (the sample not taken) once the queue is closed.
+  bool push(Received received) {
     std::unique_lock lock(mutex_);
-    space_.wait(lock, [&] { return bytes_ < max_bytes_ || items_.empty(); });
+    space_.wait(lock, [&] { return bytes_ < max_bytes_ || items_.empty() || closed_; });
+    if (closed_) return false;
     bytes_ += received.cdr.size();
     items_.push_back(std::move(received));
     ready_.notify_one();
+    return true;
   }
   // Waits up to `timeout` for samples; empty after close() once drained.
   std::deque<Received> pop_all(std::chrono::milliseconds timeout) {
@@ -72,10 +76,12 @@ class Queue {
     space_.notify_all();
     return out;
   }
+  // No more pushes; what is queued can still be popped.
   void close() {
     std::lock_guard lock(mutex_);
     closed_ = true;
     ready_.notify_all();
+    space_.notify_all();
   }
   bool closed_and_empty() {
     std::lock_guard lock(mutex_);
@@ -91,10 +97,13 @@ class Queue {
   bool closed_ = false;
 };
 
-// The reader side of a topic for the recorder: its readers' preset, keeping everything.
-dds::Qos recorder_qos(const dds::TopicEntry& topic) {
+// The reader side of a topic for the recorder: its readers' preset, keeping everything, with a bounded
+// history. Keep-all with a full history makes Cyclone hold a reliable sample back (unacknowledged, so
+// the writer resends it) instead of dropping it: a recorder that falls behind slows its writers down
+// rather than growing without bound or losing samples.
+dds::Qos recorder_qos(const dds::TopicEntry& topic, std::int32_t max_samples) {
   dds::Qos qos = topic.reader_qos;
-  qos.keep_all().resource_limits(dds::unlimited, dds::unlimited, dds::unlimited);
+  qos.keep_all().resource_limits(max_samples, dds::unlimited, max_samples);
   return qos;
 }
 
@@ -117,6 +126,15 @@ std::string megabytes(std::uint64_t bytes) {
   return text;
 }
 
+std::string describe(const audit::RecoveredFile& file) {
+  const std::string name = file.file.filename().string() + ".active";
+  if (file.empty) return name + " was left by a killed recorder before its first sample: removed";
+  if (file.was_complete) return name + " was left complete by a killed recorder: closed as " + file.file.filename().string();
+  return name + " was left open by a killed recorder: recovered " + std::to_string(file.report.messages) +
+         " messages in " + std::to_string(file.report.chunks) + " complete chunks into " + file.file.filename().string() +
+         "; " + std::to_string(file.report.bytes_dropped) + " bytes after them lost";
+}
+
 struct RecordSettings {
   std::string directory;
   std::vector<std::string> topics;
@@ -127,6 +145,7 @@ struct RecordSettings {
   int zstd_workers = 0;
   int flush_interval_ms = 1000;
   double queue_mb = 512;
+  int reader_max_samples = 64;
   std::string name;
   std::string ready_file;
 };
@@ -153,7 +172,7 @@ int record(const service::BusSettings& bus_settings, const RecordSettings& setti
   std::vector<std::unique_ptr<dds::SerializedReader>> readers;
   std::vector<audit::ChannelSpec> channels;
   for (const dds::TopicEntry* entry : entries) {
-    const dds::Qos qos = recorder_qos(*entry);
+    const dds::Qos qos = recorder_qos(*entry, settings.reader_max_samples);
     topics.push_back(std::make_unique<dds::AnyTopic>(bus.participant, *entry));
     readers.push_back(std::make_unique<dds::SerializedReader>(bus.participant, *topics.back(), qos));
     channels.push_back(channel_of(*entry, qos));
@@ -167,14 +186,11 @@ int record(const service::BusSettings& bus_settings, const RecordSettings& setti
   options.mcap.zstd_level = settings.zstd_level;
   options.mcap.zstd_workers = settings.zstd_workers;
   options.recorder_id = recorder_id;
+  options.on_closed = [&log](const fs::path& file, const std::string& sha256) {
+    log.info("", "closed " + file.filename().string() + " sha256 " + sha256);
+  };
   audit::ChainWriter chain(options, channels);
-  for (const audit::RecoveredFile& file : chain.recovered()) {
-    log.warn("", file.file.filename().string() + " was left open by a killed recorder: " +
-                     (file.was_complete ? "it was complete, now closed"
-                                        : "recovered " + std::to_string(file.report.messages) + " messages in " +
-                                              std::to_string(file.report.chunks) + " complete chunks, " +
-                                              std::to_string(file.report.bytes_dropped) + " bytes after them lost"));
-  }
+  for (const audit::RecoveredFile& file : chain.recovered()) log.warn("", describe(file));
 
   // One waitset over every reader: a read condition per reader (any sample state) stays triggered while
   // the reader holds samples.
@@ -186,7 +202,8 @@ int record(const service::BusSettings& bus_settings, const RecordSettings& setti
   }
 
   Queue queue(static_cast<std::size_t>(settings.queue_mb * 1e6));
-  std::exception_ptr writer_failure;
+  std::exception_ptr writer_failure;  // read after join()
+  std::atomic<bool> writer_failed{false};
   std::thread writer([&] {
     auto last_flush = std::chrono::steady_clock::now();
     try {
@@ -204,6 +221,7 @@ int record(const service::BusSettings& bus_settings, const RecordSettings& setti
       chain.close();
     } catch (...) {
       writer_failure = std::current_exception();
+      writer_failed = true;
       queue.close();
     }
   });
@@ -218,7 +236,9 @@ int record(const service::BusSettings& bus_settings, const RecordSettings& setti
         const auto log_time = static_cast<std::uint64_t>(service::now_ns());
         for (dds::SerializedSample& sample : samples) {
           ++counts[i];
-          queue.push({i, log_time, static_cast<std::uint64_t>(sample.source_timestamp), std::move(sample.cdr)});
+          if (!queue.push({i, log_time, static_cast<std::uint64_t>(sample.source_timestamp), std::move(sample.cdr)})) {
+            return;  // the writer failed: nothing more can be kept
+          }
         }
       }
     }
@@ -230,12 +250,12 @@ int record(const service::BusSettings& bus_settings, const RecordSettings& setti
   std::vector<dds_attach_t> triggered(readers.size());
   int exit_code = 0;
   try {
-    while (!stop && !writer_failure) {
+    while (!stop && !writer_failed) {
       const dds_return_t n = dds_waitset_wait(waitset.handle(), triggered.data(), triggered.size(), DDS_MSECS(200));
       if (n < 0) dds::check(n, "waiting for samples");
       take_everything();
     }
-    take_everything();  // what arrived before the stop
+    if (!writer_failed) take_everything();  // what arrived before the stop
   } catch (const std::exception& error) {
     log.error("", std::string("stopped: ") + error.what());
     exit_code = 1;
@@ -264,17 +284,19 @@ int record(const service::BusSettings& bus_settings, const RecordSettings& setti
 
 int recover(const std::string& file, const std::string& out) {
   if (out.empty()) {
+    // In place, in the recorder's directory: never while a recorder writes there (the file may be its own).
+    const audit::DirectoryLock lock(fs::absolute(file).parent_path());
     const audit::RecoveredFile recovered = audit::complete_active_file(file, {});
-    std::cout << recovered.file.string() << ": "
-              << (recovered.was_complete ? "was complete; closed"
-                                         : "recovered " + std::to_string(recovered.report.messages) + " messages in " +
-                                               std::to_string(recovered.report.chunks) + " complete chunks; " +
-                                               std::to_string(recovered.report.bytes_dropped) + " bytes dropped")
-              << "\n";
+    std::cout << describe(recovered) << "\n";
     for (const std::string& problem : recovered.report.problems) std::cout << "  " << problem << "\n";
     return 0;
   }
-  const mcap::RecoverReport report = mcap::recover(file, out, {});
+  std::error_code error;
+  require(!fs::equivalent(file, out, error), "--out " + out + " is the input file itself");
+  require(!fs::exists(out), "--out " + out + " exists already");
+  const std::string temporary = out + ".recovering";
+  const mcap::RecoverReport report = mcap::recover(file, temporary, {});
+  fs::rename(temporary, out);
   std::cout << out << ": recovered " << report.messages << " messages in " << report.chunks << " complete chunks; "
             << report.bytes_dropped << " bytes dropped\n";
   for (const std::string& problem : report.problems) std::cout << "  " << problem << "\n";
@@ -309,6 +331,9 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(10, 600000));
   record_cmd->add_option("--queue-mb", settings.queue_mb, "samples held between the bus and the disk (MB)")
       ->check(CLI::PositiveNumber);
+  record_cmd->add_option("--reader-max-samples", settings.reader_max_samples,
+                         "history of each reader: beyond it, writers are held back")
+      ->check(CLI::Range(1, 1000000));
   record_cmd->add_option("--name", settings.name, "recorder name, kept in every file (default: recorder@<host>)");
   record_cmd->add_option("--ready-file", settings.ready_file, "file written once recording, removed on exit");
 

@@ -8,6 +8,8 @@
 // produced:  deflash-replay DIR --job J --topic deflash_scan --topic deflash_reference_model
 #include <dds/dds.h>
 
+#include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <filesystem>
 #include <iostream>
@@ -40,29 +42,32 @@ struct ReplaySettings {
   std::string job_id;
   double rate = 1.0;
   double reader_timeout_s = 10;
+  double max_gap_s = 5;
   bool original_timestamps = false;
+  bool unverified = false;
 };
 
-// A writer per topic, created when the topic's first sample is due: it waits until the bus has a reader
-// for it, since volatile topics would otherwise go nowhere.
+// A writer per replayed topic, each created (and matched with a reader on the bus, since volatile topics
+// would otherwise go nowhere) before the first sample is written.
 class Writers {
  public:
-  Writers(const dds::Participant& participant, double reader_timeout_s)
-      : participant_(participant), reader_timeout_s_(reader_timeout_s) {}
-
-  dds::SerializedWriter& for_topic(const std::string& name) {
-    auto it = writers_.find(name);
-    if (it != writers_.end()) return *it->second;
-    const dds::TopicEntry* entry = dds::find_bus_topic(name);
-    require(entry != nullptr, "the recording has a channel '" + name + "', which is not a deflash topic");
-    topics_.push_back(std::make_unique<dds::AnyTopic>(participant_, *entry));
-    auto writer = std::make_unique<dds::SerializedWriter>(participant_, *topics_.back(), entry->writer_qos);
-    if (!writer->wait_for_readers(1, std::chrono::milliseconds(static_cast<long long>(reader_timeout_s_ * 1000)))) {
-      std::cerr << "deflash-replay: no reader of " << name << " on the bus after " << reader_timeout_s_
-                << " s; writing anyway\n";
+  Writers(const dds::Participant& participant, const std::set<std::string>& topic_names, double reader_timeout_s) {
+    for (const std::string& name : topic_names) {
+      const dds::TopicEntry* entry = dds::find_bus_topic(name);
+      require(entry != nullptr, "the recording has a channel '" + name + "', which is not a deflash topic");
+      topics_.push_back(std::make_unique<dds::AnyTopic>(participant, *entry));
+      writers_.emplace(name, std::make_unique<dds::SerializedWriter>(participant, *topics_.back(), entry->writer_qos));
     }
-    return *writers_.emplace(name, std::move(writer)).first->second;
+    const auto timeout = std::chrono::milliseconds(static_cast<long long>(reader_timeout_s * 1000));
+    for (auto& [name, writer] : writers_) {
+      if (!writer->wait_for_readers(1, timeout)) {
+        std::cerr << "deflash-replay: no reader of " << name << " on the bus after " << reader_timeout_s
+                  << " s; writing anyway\n";
+      }
+    }
   }
+
+  dds::SerializedWriter& for_topic(const std::string& name) { return *writers_.at(name); }
 
   bool wait_for_acks(std::chrono::seconds timeout) {
     bool all = true;
@@ -71,11 +76,16 @@ class Writers {
   }
 
  private:
-  const dds::Participant& participant_;
-  double reader_timeout_s_;
   std::vector<std::unique_ptr<dds::AnyTopic>> topics_;
   std::map<std::string, std::unique_ptr<dds::SerializedWriter>> writers_;
 };
+
+// Sleeps until `until` in short steps, so that a stop request ends the wait.
+void sleep_until(Clock::time_point until, const std::atomic<bool>& stop) {
+  while (!stop && Clock::now() < until) {
+    std::this_thread::sleep_until(std::min(until, Clock::now() + std::chrono::milliseconds(100)));
+  }
+}
 
 int replay(const service::BusSettings& bus_settings, const ReplaySettings& settings) {
   for (const std::string& name : settings.topics) {
@@ -90,8 +100,16 @@ int replay(const service::BusSettings& bus_settings, const ReplaySettings& setti
     return topics.count(topic) > 0;
   };
 
-  // The reference models the job names, to replay with it.
-  std::set<std::string> model_ids;
+  // Decoding trusts the bytes (docs/audit.md): only files whose CRCs and digests verify, unless told.
+  const std::vector<std::string> integrity = audit::integrity_problems(files);
+  for (const std::string& problem : integrity) std::cerr << "deflash-replay: " << problem << "\n";
+  if (!integrity.empty() && !settings.unverified) {
+    std::cerr << "deflash-replay: the recording is not intact; nothing replayed (--unverified replays it anyway)\n";
+    return 1;
+  }
+
+  // First pass: the reference models the job names, and the topics to replay.
+  std::set<std::string> model_ids, replayed_topics;
   if (!settings.job_id.empty()) {
     audit::read_recording(files, [&](const std::string& topic, const mcap::MessageView& message) {
       if (topic.empty() || topic == deflash_bus_TOPIC_WORKER_HEARTBEAT || topic == deflash_bus_TOPIC_REFERENCE_MODEL) return;
@@ -99,34 +117,46 @@ int replay(const service::BusSettings& bus_settings, const ReplaySettings& setti
       if (keys.job_id == settings.job_id && !keys.model_id.empty()) model_ids.insert(keys.model_id);
     });
   }
-  const auto job_selected = [&](const std::string& topic, const std::vector<std::uint8_t>& cdr) {
+  const auto selected = [&](const std::string& topic, const std::vector<std::uint8_t>& cdr) {
+    if (!topic_selected(topic)) return false;
     if (settings.job_id.empty()) return true;
     if (topic == deflash_bus_TOPIC_WORKER_HEARTBEAT) return false;
     const bus::SampleKeys keys = bus::keys_of(topic, cdr);
     return keys.job_id == settings.job_id || (keys.job_id.empty() && model_ids.count(keys.model_id) > 0);
   };
+  audit::read_recording(files, [&](const std::string& topic, const mcap::MessageView& message) {
+    if (selected(topic, std::vector<std::uint8_t>(message.data, message.data + message.size))) {
+      replayed_topics.insert(topic);
+    }
+  });
+  if (replayed_topics.empty()) {
+    std::cerr << "deflash-replay: nothing in the recording matched the selection\n";
+    return 1;
+  }
 
   const std::atomic<bool>& stop = service::stop_on_signals();
   service::BusConnection bus(bus_settings);
-  Writers writers(bus.participant, settings.reader_timeout_s);
+  Writers writers(bus.participant, replayed_topics, settings.reader_timeout_s);
   std::map<std::string, std::uint64_t> counts;
-  std::uint64_t first_log_time = 0;
-  Clock::time_point started;
+  // The recorded spacing, divided by the rate; gaps longer than --max-gap (a reference model recorded
+  // hours before the job that used it) are cut to it.
+  std::uint64_t previous_log_time = 0;
+  Clock::time_point due = Clock::now();
+  const auto max_gap = std::chrono::nanoseconds(static_cast<long long>(settings.max_gap_s * 1e9));
   const std::vector<std::string> problems =
       audit::read_recording(files, [&](const std::string& topic, const mcap::MessageView& message) {
-        if (stop || !topic_selected(topic)) return;
+        if (stop) return;
         const std::vector<std::uint8_t> cdr(message.data, message.data + message.size);
-        if (!job_selected(topic, cdr)) return;
-        dds::SerializedWriter& writer = writers.for_topic(topic);
-        if (first_log_time == 0) {
-          first_log_time = message.log_time_ns;
-          started = Clock::now();
-        } else if (settings.rate > 0 && message.log_time_ns > first_log_time) {
-          const auto offset = std::chrono::nanoseconds(
-              static_cast<long long>(double(message.log_time_ns - first_log_time) / settings.rate));
-          std::this_thread::sleep_until(started + offset);
+        if (!selected(topic, cdr)) return;
+        if (previous_log_time != 0 && settings.rate > 0 && message.log_time_ns > previous_log_time) {
+          const auto gap = std::chrono::nanoseconds(
+              static_cast<long long>(double(message.log_time_ns - previous_log_time) / settings.rate));
+          due += std::min(gap, max_gap);
+          sleep_until(due, stop);
         }
-        writer.write(cdr, settings.original_timestamps ? static_cast<dds_time_t>(message.publish_time_ns) : dds_time());
+        previous_log_time = message.log_time_ns;
+        writers.for_topic(topic).write(cdr, settings.original_timestamps ? static_cast<dds_time_t>(message.publish_time_ns)
+                                                                         : dds_time());
         ++counts[topic];
       });
   for (const std::string& problem : problems) std::cerr << "deflash-replay: " << problem << "\n";
@@ -138,11 +168,8 @@ int replay(const service::BusSettings& bus_settings, const ReplaySettings& setti
   }
   std::cout << "replayed " << total << " samples from " << files.size() << " file(s)"
             << (acknowledged ? "" : "; not every reader acknowledged them within 30 s") << "\n";
-  if (total == 0) {
-    std::cerr << "deflash-replay: nothing in the recording matched the selection\n";
-    return 1;
-  }
-  return problems.empty() && acknowledged ? 0 : 1;
+  if (stop) std::cout << "stopped by a signal\n";
+  return problems.empty() && acknowledged && !stop ? 0 : 1;
 }
 
 }  // namespace
@@ -158,6 +185,9 @@ int main(int argc, char** argv) {
   app.add_option("--rate", settings.rate, "speed-up against the recorded spacing; 0: as fast as the bus takes them")
       ->check(CLI::Range(0.0, 1e6));
   app.add_option("--reader-timeout", settings.reader_timeout_s, "seconds to wait for a reader of each topic");
+  app.add_option("--max-gap", settings.max_gap_s, "longest wait between two samples, s (after the rate)")
+      ->check(CLI::Range(0.0, 86400.0));
+  app.add_flag("--unverified", settings.unverified, "replay files whose CRCs or digests do not verify");
   app.add_flag("--original-timestamps", settings.original_timestamps,
                "write with the recorded source timestamps (default: now)");
   app.add_option("--bus-config", bus_config, "Cyclone DDS configuration URI (default: $CYCLONEDDS_URI, else the cell's)");

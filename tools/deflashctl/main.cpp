@@ -52,16 +52,6 @@ constexpr deflash_bus_Stage kStages[] = {deflash_bus_STAGE_ACQUISITION, deflash_
                                          deflash_bus_STAGE_SEGMENTATION, deflash_bus_STAGE_PATHFIT,
                                          deflash_bus_STAGE_ROBOT_GATEWAY};
 
-const char* state_name(deflash_bus_JobState state) {
-  switch (state) {
-    case deflash_bus_JOB_STATE_QUEUED: return "queued";
-    case deflash_bus_JOB_STATE_RUNNING: return "running";
-    case deflash_bus_JOB_STATE_DONE: return "done";
-    case deflash_bus_JOB_STATE_FAILED: return "failed";
-  }
-  return "unknown";
-}
-
 BusSettings find_bus(const std::string& flag_config, int flag_domain) {
   return service::find_bus(flag_config, flag_domain, DEFLASH_CHECKOUT_DIR);
 }

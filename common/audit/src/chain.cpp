@@ -12,8 +12,8 @@
 #include <fstream>
 #include <map>
 #include <optional>
-#include <regex>
 #include <sstream>
+#include <string_view>
 
 #include "deflash/core/error.hpp"
 #include "deflash/io/file.hpp"
@@ -23,16 +23,28 @@ namespace fs = std::filesystem;
 
 namespace {
 
-const std::regex& closed_name_pattern() {
-  static const std::regex pattern(R"(deflash-(\d{6,})-\d{8}T\d{6}Z\.mcap)");
-  return pattern;
+bool all_digits(std::string_view text) {
+  return !text.empty() && std::all_of(text.begin(), text.end(), [](char c) { return c >= '0' && c <= '9'; });
 }
 
+// The index of a closed file's name, deflash-<index, 6+ digits>-<yyyymmdd>T<hhmmss>Z.mcap; none for others.
 std::optional<std::uint64_t> index_in_name(const fs::path& file) {
-  std::smatch match;
   const std::string name = file.filename().string();
-  if (!std::regex_match(name, match, closed_name_pattern())) return std::nullopt;
-  return std::stoull(match[1].str());
+  constexpr std::string_view prefix = "deflash-", suffix = "Z.mcap";
+  constexpr std::size_t stamp_size = 8 + 1 + 6;  // yyyymmddThhmmss
+  if (name.size() < prefix.size() + 6 + 1 + stamp_size + suffix.size() || name.compare(0, prefix.size(), prefix) != 0 ||
+      name.compare(name.size() - suffix.size(), suffix.size(), suffix) != 0) {
+    return std::nullopt;
+  }
+  const std::string_view middle =
+      std::string_view(name).substr(prefix.size(), name.size() - prefix.size() - suffix.size());
+  const std::size_t dash = middle.size() - stamp_size - 1;
+  const std::string_view index = middle.substr(0, dash), stamp = middle.substr(dash + 1);
+  if (middle[dash] != '-' || index.size() < 6 || index.size() > 19 || !all_digits(index) ||
+      !all_digits(stamp.substr(0, 8)) || stamp[8] != 'T' || !all_digits(stamp.substr(9))) {
+    return std::nullopt;
+  }
+  return std::stoull(std::string(index));
 }
 
 std::string utc_stamp(std::time_t t, const char* format) {
@@ -134,7 +146,10 @@ std::vector<fs::path> chain_files(const fs::path& directory) {
     if (entry.is_regular_file() && index_in_name(entry.path())) files.push_back(entry.path());
   }
   require(!error, "cannot list " + directory.string() + ": " + error.message());
-  std::sort(files.begin(), files.end());
+  // By index, not by name: deflash-1000000-… sorts before deflash-999999-… as text.
+  std::sort(files.begin(), files.end(), [](const fs::path& a, const fs::path& b) {
+    return std::make_pair(*index_in_name(a), a.filename()) < std::make_pair(*index_in_name(b), b.filename());
+  });
   return files;
 }
 
@@ -169,6 +184,18 @@ std::vector<std::string> read_recording(const std::vector<fs::path>& files, cons
   return problems;
 }
 
+DirectoryLock::DirectoryLock(const fs::path& directory) {
+  const fs::path lock = directory / ".lock";
+  fd_ = ::open(lock.c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0644);
+  require(fd_ >= 0, "cannot open " + lock.string());
+  if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+    ::close(fd_);
+    throw Error("a recorder is writing " + directory.string() + " (it holds " + lock.string() + "); stop it first");
+  }
+}
+
+DirectoryLock::~DirectoryLock() { ::close(fd_); }
+
 RecoveredFile complete_active_file(const fs::path& active_file, const mcap::WriterOptions& options) {
   RecoveredFile result;
   std::string final_name = active_file.string();
@@ -177,7 +204,25 @@ RecoveredFile complete_active_file(const fs::path& active_file, const mcap::Writ
   final_name.resize(final_name.size() - 7);
   result.file = final_name;
 
-  const mcap::ReadReport read = mcap::read(active_file.string(), {});
+  bool has_chain_record = false;
+  mcap::ReadCallbacks callbacks;
+  callbacks.on_metadata = [&](const mcap::Metadata& metadata) { has_chain_record |= metadata.name == kChainRecord; };
+  mcap::ReadReport read;
+  try {
+    read = mcap::read(active_file.string(), callbacks);
+  } catch (const Error&) {
+    read = {};  // cut before the end of the MCAP magic: nothing was recorded in it
+  }
+  if (!has_chain_record && read.messages == 0) {
+    // Killed before its chain record reached the disk, so before any message: nothing to keep, and its
+    // index is free again.
+    result.empty = true;
+    fs::remove(active_file);
+    sync_directory(active_file.parent_path());
+    return result;
+  }
+  require(!fs::exists(result.file), "cannot complete " + active_file.string() + ": " + result.file.string() +
+                                        " exists already (two files of one index: move one away)");
   if (read.complete) {
     // Closed, but killed before the rename: nothing to recover.
     result.was_complete = true;
@@ -209,20 +254,17 @@ ChainWriter::ChainWriter(ChainOptions options, std::vector<ChannelSpec> channels
   fs::create_directories(options_.directory, error);
   require(!error, "cannot create the recording directory " + options_.directory.string() + ": " + error.message());
 
-  const fs::path lock = options_.directory / ".lock";
-  lock_fd_ = ::open(lock.c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0644);
-  require(lock_fd_ >= 0, "cannot open " + lock.string());
-  if (::flock(lock_fd_, LOCK_EX | LOCK_NB) != 0) {
-    ::close(lock_fd_);
-    throw Error("another recorder is writing " + options_.directory.string() + " (it holds " + lock.string() + ")");
-  }
+  lock_ = std::make_unique<DirectoryLock>(options_.directory);
 
+  std::vector<fs::path> active_files;
   for (const fs::directory_entry& entry : fs::directory_iterator(options_.directory)) {
     const std::string name = entry.path().filename().string();
     if (name.size() > 12 && name.compare(name.size() - 12, 12, ".mcap.active") == 0) {
-      recovered_.push_back(complete_active_file(entry.path(), options_.mcap));
+      active_files.push_back(entry.path());
     }
   }
+  std::sort(active_files.begin(), active_files.end());
+  for (const fs::path& file : active_files) recovered_.push_back(complete_active_file(file, options_.mcap));
   const std::vector<fs::path> existing = chain_files(options_.directory);
   if (!existing.empty()) {
     const fs::path& newest = existing.back();
@@ -241,7 +283,6 @@ ChainWriter::~ChainWriter() {
   } catch (const std::exception&) {
     // Destructors do not throw; close() reports.
   }
-  if (lock_fd_ >= 0) ::close(lock_fd_);
 }
 
 void ChainWriter::open_next() {
@@ -280,12 +321,15 @@ void ChainWriter::close_current() {
   file->writer->close();
   const std::string sha256 = sha256_of_file(file->active_path);
   // The digest first: a file under its closed name always has one (complete_active_file redoes both).
+  require(!fs::exists(file->final_path), "cannot close " + file->active_path.string() + ": " +
+                                             file->final_path.string() + " exists already");
   write_sidecar(file->final_path, sha256);
   rename_durably(file->active_path, file->final_path);
   previous_file_ = file->final_path.filename().string();
   previous_sha256_ = sha256;
   closed_files_.push_back(file->final_path);
   ++next_index_;
+  if (options_.on_closed) options_.on_closed(file->final_path, sha256);
 }
 
 void ChainWriter::write(std::size_t channel, std::uint64_t log_time_ns, std::uint64_t publish_time_ns,
@@ -321,35 +365,57 @@ bool ChainVerdict::ok() const noexcept {
   return std::all_of(files.begin(), files.end(), [](const FileVerdict& file) { return file.problems.empty(); });
 }
 
-ChainVerdict verify(const fs::path& directory) {
+namespace {
+
+// The checks of one file on its own: structure and CRCs, digest against its .sha256. Sets `record` to its
+// chain record when it has one.
+FileVerdict check_file(const fs::path& file, std::optional<ChainRecord>& record) {
+  FileVerdict file_verdict;
+  file_verdict.file = file;
+  mcap::ReadCallbacks callbacks;
+  callbacks.on_metadata = [&](const mcap::Metadata& metadata) {
+    if (!record) record = chain_record_of(metadata);
+  };
+  try {
+    const mcap::ReadReport read = mcap::read(file.string(), callbacks);
+    for (const std::string& problem : read.problems) file_verdict.problems.push_back(problem);
+    file_verdict.messages = read.messages;
+  } catch (const std::exception& error) {
+    file_verdict.problems.push_back(error.what());
+  }
+  file_verdict.sha256 = sha256_of_file(file);
+  const std::optional<Sidecar> sidecar = read_sidecar(file);
+  if (!sidecar) {
+    file_verdict.problems.push_back("no readable " + sidecar_of(file).filename().string() + ": its digest is unknown");
+  } else if (sidecar->sha256 != file_verdict.sha256) {
+    file_verdict.problems.push_back("its SHA-256 " + file_verdict.sha256 + " differs from the one recorded when it "
+                                    "was closed, " + sidecar->sha256 + ": the file was changed");
+  } else if (sidecar->name != file.filename().string()) {
+    file_verdict.problems.push_back("its .sha256 was written for " + sidecar->name + ": the file was renamed");
+  }
+  return file_verdict;
+}
+
+}  // namespace
+
+std::vector<std::string> integrity_problems(const std::vector<fs::path>& files) {
+  std::vector<std::string> problems;
+  for (const fs::path& file : files) {
+    std::optional<ChainRecord> record;
+    for (const std::string& problem : check_file(file, record).problems) {
+      problems.push_back(file.filename().string() + ": " + problem);
+    }
+  }
+  return problems;
+}
+
+ChainVerdict verify(const fs::path& directory, const std::string& known_head_sha256) {
   ChainVerdict verdict;
   require(fs::is_directory(directory), directory.string() + " is not a directory");
   std::vector<std::optional<ChainRecord>> records;
   for (const fs::path& file : chain_files(directory)) {
-    FileVerdict file_verdict;
-    file_verdict.file = file;
     std::optional<ChainRecord> record;
-    mcap::ReadCallbacks callbacks;
-    callbacks.on_metadata = [&](const mcap::Metadata& metadata) {
-      if (!record) record = chain_record_of(metadata);
-    };
-    try {
-      const mcap::ReadReport read = mcap::read(file.string(), callbacks);
-      for (const std::string& problem : read.problems) file_verdict.problems.push_back(problem);
-      file_verdict.messages = read.messages;
-    } catch (const std::exception& error) {
-      file_verdict.problems.push_back(error.what());
-    }
-    file_verdict.sha256 = sha256_of_file(file);
-    const std::optional<Sidecar> sidecar = read_sidecar(file);
-    if (!sidecar) {
-      file_verdict.problems.push_back("no readable " + sidecar_of(file).filename().string() + ": its digest is unknown");
-    } else if (sidecar->sha256 != file_verdict.sha256) {
-      file_verdict.problems.push_back("its SHA-256 " + file_verdict.sha256 + " differs from the one recorded when it "
-                                      "was closed, " + sidecar->sha256 + ": the file was changed");
-    } else if (sidecar->name != file.filename().string()) {
-      file_verdict.problems.push_back("its .sha256 was written for " + sidecar->name + ": the file was renamed");
-    }
+    FileVerdict file_verdict = check_file(file, record);
     if (!record) {
       file_verdict.problems.push_back(std::string("no ") + kChainRecord + " record: not a file of this chain");
     } else {
@@ -398,6 +464,12 @@ ChainVerdict verify(const fs::path& directory) {
 
   if (verdict.files.empty()) verdict.problems.push_back("no recording files in " + directory.string());
   else verdict.head_sha256 = verdict.files.back().sha256;
+  if (!known_head_sha256.empty() &&
+      std::none_of(verdict.files.begin(), verdict.files.end(),
+                   [&](const FileVerdict& file) { return file.sha256 == known_head_sha256; })) {
+    verdict.problems.push_back("no file has the known head digest " + known_head_sha256 +
+                               ": the newest files were removed, replaced or renamed");
+  }
   for (const fs::directory_entry& entry : fs::directory_iterator(directory)) {
     const std::string name = entry.path().filename().string();
     if (name.size() > 12 && name.compare(name.size() - 12, 12, ".mcap.active") == 0) {

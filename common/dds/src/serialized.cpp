@@ -3,6 +3,7 @@
 #include <dds/ddsi/ddsi_cdrstream.h>
 #include <dds/ddsi/ddsi_serdata.h>
 
+#include <algorithm>
 #include <cstring>
 #include <memory>
 
@@ -99,9 +100,14 @@ namespace detail {
 bool deserialize(const dds_topic_descriptor_t& descriptor, const std::uint8_t* cdr, std::size_t size, void* sample) {
   Encapsulation encapsulation{};
   if (!encapsulation_of(cdr, size, encapsulation) || size - 4 > UINT32_MAX) return false;
-  // Normalizing checks every length and offset against the buffer, and byte-swaps in place: on a copy.
-  std::vector<char> body(cdr + 4, cdr + size);
-  const auto body_size = static_cast<std::uint32_t>(body.size());
+  // Normalizing checks lengths and offsets against the buffer, and byte-swaps in place: on a copy. The
+  // zeros after it are for Cyclone 0.10.2's reader, which can read a few bytes past the end of a crafted
+  // sample that normalizing accepted (a member cut by its struct's DHEADER): they keep such reads inside
+  // the copy. Recordings are decoded only once their digests verify (docs/audit.md).
+  constexpr std::size_t kPadding = 64;
+  std::vector<char> body(size - 4 + kPadding, 0);
+  std::copy(cdr + 4, cdr + size, body.begin());
+  const auto body_size = static_cast<std::uint32_t>(size - 4);
   std::uint32_t end = 0;
   const bool byte_swap = encapsulation.little_endian != host_is_little_endian();
   if (dds_stream_normalize_data(body.data(), &end, body_size, byte_swap, encapsulation.xcdr_version,

@@ -85,6 +85,16 @@ const char* stage_name(deflash_bus_Stage stage) {
   return "unknown";
 }
 
+const char* state_name(deflash_bus_JobState state) {
+  switch (state) {
+    case deflash_bus_JOB_STATE_QUEUED: return "queued";
+    case deflash_bus_JOB_STATE_RUNNING: return "running";
+    case deflash_bus_JOB_STATE_DONE: return "done";
+    case deflash_bus_JOB_STATE_FAILED: return "failed";
+  }
+  return "unknown";
+}
+
 pipeline::PipelineOptions read_pipeline_options(pipeline::detail::YamlSection& config) {
   const YAML::Node node = config.node("pipeline");
   pipeline::PipelineOptions options;

@@ -44,6 +44,9 @@ struct ChainOptions {
   std::chrono::seconds max_file_duration{3600};         // ... or has been open this long
   mcap::WriterOptions mcap;                             // chunking and compression
   std::string recorder_id;                              // who writes, kept in each file's chain record
+  // Called with each file closed and its SHA-256: the recorder logs them, so that the newest digests also
+  // live outside the directory.
+  std::function<void(const std::filesystem::path&, const std::string& sha256)> on_closed;
 };
 
 // A file that a killed recorder left .active and the next start completed.
@@ -51,11 +54,26 @@ struct RecoveredFile {
   std::filesystem::path file;
   mcap::RecoverReport report;
   bool was_complete = false;  // closed but not yet renamed: kept as it was
+  bool empty = false;         // cut before its first message: removed
+};
+
+// The one-writer lock of a recording directory (flock on <dir>/.lock), held for the object's life.
+// Throws deflash::Error if a recorder holds it.
+class DirectoryLock {
+ public:
+  explicit DirectoryLock(const std::filesystem::path& directory);
+  ~DirectoryLock();
+  DirectoryLock(const DirectoryLock&) = delete;
+  DirectoryLock& operator=(const DirectoryLock&) = delete;
+
+ private:
+  int fd_ = -1;
 };
 
 // Completes a file left `.active`: kept as is if it is a complete MCAP file, else its complete chunks are
 // recovered into a new file. Either way it ends under its closed name with its .sha256 beside it, and the
-// .active file is gone. Returns what was done.
+// .active file is gone. A file cut before its first message holds nothing and is removed. The caller holds
+// the directory's lock. Returns what was done.
 RecoveredFile complete_active_file(const std::filesystem::path& active_file, const mcap::WriterOptions& options);
 
 // Writes the chain: one recorder per directory (an exclusive lock on <dir>/.lock), continuing after the
@@ -91,7 +109,7 @@ class ChainWriter {
 
   ChainOptions options_;
   std::vector<ChannelSpec> channels_;
-  int lock_fd_ = -1;
+  std::unique_ptr<DirectoryLock> lock_;
   std::vector<RecoveredFile> recovered_;
   std::vector<std::filesystem::path> closed_files_;
   std::uint64_t next_index_ = 1;
@@ -122,11 +140,18 @@ struct ChainVerdict {
 
 // Checks every closed file of `directory`: every CRC and the MCAP structure, its digest against its .sha256,
 // and the chain: indices consecutive from 1, names agreeing with indices, each file naming its predecessor
-// and that predecessor's actual digest. Throws deflash::Error only if the directory cannot be read.
-ChainVerdict verify(const std::filesystem::path& directory);
+// and that predecessor's actual digest. `known_head_sha256`, a digest the recorder logged or verify printed
+// earlier, must be the digest of one of the files: otherwise the newest files were removed or replaced,
+// which nothing inside the directory can show. Throws deflash::Error only if the directory cannot be read.
+ChainVerdict verify(const std::filesystem::path& directory, const std::string& known_head_sha256 = {});
 
 // The closed files of `directory` in chain (name) order.
 std::vector<std::filesystem::path> chain_files(const std::filesystem::path& directory);
+
+// What is wrong with any of `files` on its own (MCAP structure and CRCs, digest against its .sha256),
+// each problem naming its file; empty when all are intact. Tools that decode recorded samples check this
+// first: the decoder is only as safe as the bytes are what was recorded.
+std::vector<std::string> integrity_problems(const std::vector<std::filesystem::path>& files);
 
 // The files a command line names: directories stand for their chain files, files for themselves.
 std::vector<std::filesystem::path> recording_files(const std::vector<std::filesystem::path>& paths);

@@ -77,5 +77,7 @@ pipeline::PipelineOptions read_pipeline_options(pipeline::detail::YamlSection& c
 
 // The stage's name as in JobStatus and logs: acquisition, registration, segmentation, pathfit, robot-gateway.
 const char* stage_name(deflash_bus_Stage stage);
+// A job state's name: queued, running, done, failed.
+const char* state_name(deflash_bus_JobState state);
 
 }  // namespace deflash::service
