@@ -9,6 +9,7 @@ packages=(
   libdraco-dev                         # point-cloud compression on the bus
   zlib1g-dev                           # CRC-32 of payloads
   libzstd-dev                          # zstd chunks of audit recordings (MCAP)
+  libisal-dev                          # fast CRC-32 of audit recordings (Intel ISA-L)
   liblzf-dev                           # PCD binary_compressed
   libgtest-dev libgmock-dev
   libcli11-dev nlohmann-json3-dev
