@@ -93,13 +93,13 @@ TEST(Serialized, TakenBytesWrittenBackArriveAsTheSameSample) {
   const std::vector<SerializedSample> samples = exchange.send(make_status("job-0042", message), source_timestamp);
   ASSERT_EQ(samples.size(), 1u);
   EXPECT_EQ(samples[0].source_timestamp, source_timestamp);
-  ASSERT_GT(samples[0].cdr.size(), 4u);
+  ASSERT_GT(samples[0].size(), 4u);
   // XCDR2 delimited, little endian (D_CDR2_LE = 0x0009): the types are @appendable.
-  EXPECT_EQ(samples[0].cdr[0], 0x00);
-  EXPECT_EQ(samples[0].cdr[1], 0x09);
+  EXPECT_EQ(samples[0].data()[0], 0x00);
+  EXPECT_EQ(samples[0].data()[1], 0x09);
 
   {
-    const Deserialized<deflash_bus_JobStatus> decoded(samples[0].cdr.data(), samples[0].cdr.size());
+    const Deserialized<deflash_bus_JobStatus> decoded(samples[0].data(), samples[0].size());
     EXPECT_EQ(bounded_view(decoded->job_id), "job-0042");
     EXPECT_EQ(unbounded_view(decoded->message), message);
     EXPECT_EQ(decoded->updated_at_ns, 1'700'000'000'000'000'555);
@@ -109,7 +109,7 @@ TEST(Serialized, TakenBytesWrittenBackArriveAsTheSameSample) {
   Reader<deflash_bus_JobStatus> typed_reader(bus.first, exchange.typed_topic, entry.reader_qos);
   SerializedWriter raw_writer(bus.second, exchange.any_topic, entry.writer_qos);
   ASSERT_TRUE(raw_writer.wait_for_readers(1, test::kMatchTimeout));
-  raw_writer.write(samples[0].cdr, source_timestamp + 1);
+  raw_writer.write(samples[0].bytes(), source_timestamp + 1);
   bool seen = false;
   // The typed writer's own sample (same key, transient-local) may come first.
   for (int attempt = 0; attempt < 50 && !seen; ++attempt) {
@@ -129,7 +129,7 @@ TEST(Serialized, DecodingChecksTheBytes) {
   const std::string message = "done";
   const std::vector<SerializedSample> samples = exchange.send(make_status("job-7", message), dds_time());
   ASSERT_EQ(samples.size(), 1u);
-  const std::vector<std::uint8_t>& cdr = samples[0].cdr;
+  const std::vector<std::uint8_t> cdr = samples[0].bytes();
   EXPECT_EQ(bounded_view(Deserialized<deflash_bus_JobStatus>(cdr.data(), cdr.size())->job_id), "job-7");
 
   // Cut anywhere short of the end: refused, never read past the end.

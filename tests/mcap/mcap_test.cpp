@@ -297,6 +297,24 @@ TEST(Mcap, RoundTripsEveryRecordByteExact) {
   expect_same(*report.summary_statistics, expected);
 }
 
+TEST(Mcap, UncompressedChunksRoundTripAndAreStoredAsTheyAre) {
+  ScratchDir scratch;
+  const auto path = scratch.file("uncompressed.mcap");
+  WriterOptions options = small_chunks(256 * 1024);
+  options.compression = Compression::none;
+  const auto written = write_recording(path, options, 2'000);
+  std::uint64_t payload = 0;
+  for (const auto& message : written.messages) payload += message.data.size();
+  // Stored: the file is at least as large as the payload (compressible messages included).
+  EXPECT_GE(std::filesystem::file_size(path), payload);
+  Contents got;
+  const auto report = read_all(path, got);
+  EXPECT_TRUE(report.complete);
+  EXPECT_TRUE(report.problems.empty()) << report.problems.front();
+  EXPECT_GT(report.chunks, 3u);
+  expect_contents(got, written, written.messages.size());
+}
+
 TEST(Mcap, EmptyFileIsComplete) {
   ScratchDir scratch;
   const auto path = scratch.file("empty.mcap").string();

@@ -31,6 +31,7 @@
 #include "deflash/core/error.hpp"
 #include "deflash/dds/catalog.hpp"
 #include "deflash/dds/error.hpp"
+#include "deflash/dds/memory.hpp"
 #include "deflash/dds/serialized.hpp"
 #include "deflash/io/file.hpp"
 #include "deflash/service/bus_settings.hpp"
@@ -45,8 +46,7 @@ namespace {
 struct Received {
   std::size_t channel;
   std::uint64_t log_time_ns;
-  std::uint64_t publish_time_ns;
-  std::vector<std::uint8_t> cdr;
+  dds::SerializedSample sample;  // still in Cyclone's buffer
 };
 
 // Samples between the bus thread and the file writer, bounded in bytes: when the disk falls behind, the bus
@@ -61,7 +61,7 @@ class Queue {
     std::unique_lock lock(mutex_);
     space_.wait(lock, [&] { return bytes_ < max_bytes_ || items_.empty() || closed_; });
     if (closed_) return false;
-    bytes_ += received.cdr.size();
+    bytes_ += received.sample.size();
     items_.push_back(std::move(received));
     ready_.notify_one();
     return true;
@@ -141,6 +141,7 @@ struct RecordSettings {
   double max_file_size_mb = 1024;
   double max_file_duration_s = 3600;
   double chunk_size_kb = 4096;
+  std::string compression = "zstd";
   int zstd_level = 1;
   int zstd_workers = 0;
   int flush_interval_ms = 1000;
@@ -152,6 +153,7 @@ struct RecordSettings {
 
 int record(const service::BusSettings& bus_settings, const RecordSettings& settings) {
   const std::atomic<bool>& stop = service::stop_on_signals();
+  (void)dds::keep_large_buffers_for_reuse();  // Cyclone's multi-megabyte receive buffers, reused
   const std::string recorder_id =
       (settings.name.empty() ? "recorder@" + service::host_name() : settings.name) + ":" + std::to_string(getpid());
   service::Log log(recorder_id);
@@ -183,6 +185,7 @@ int record(const service::BusSettings& bus_settings, const RecordSettings& setti
   options.max_file_bytes = static_cast<std::uint64_t>(settings.max_file_size_mb * 1e6);
   options.max_file_duration = std::chrono::seconds(static_cast<long long>(settings.max_file_duration_s));
   options.mcap.chunk_size_bytes = static_cast<std::size_t>(settings.chunk_size_kb * 1024);
+  options.mcap.compression = settings.compression == "none" ? mcap::Compression::none : mcap::Compression::zstd;
   options.mcap.zstd_level = settings.zstd_level;
   options.mcap.zstd_workers = settings.zstd_workers;
   options.recorder_id = recorder_id;
@@ -209,8 +212,9 @@ int record(const service::BusSettings& bus_settings, const RecordSettings& setti
     try {
       while (!queue.closed_and_empty()) {
         for (Received& received : queue.pop_all(std::chrono::milliseconds(100))) {
-          chain.write(received.channel, received.log_time_ns, received.publish_time_ns, received.cdr.data(),
-                      received.cdr.size());
+          chain.write(received.channel, received.log_time_ns,
+                      static_cast<std::uint64_t>(received.sample.source_timestamp), received.sample.data(),
+                      received.sample.size());
         }
         if (std::chrono::steady_clock::now() - last_flush >= std::chrono::milliseconds(settings.flush_interval_ms)) {
           chain.flush();
@@ -236,7 +240,7 @@ int record(const service::BusSettings& bus_settings, const RecordSettings& setti
         const auto log_time = static_cast<std::uint64_t>(service::now_ns());
         for (dds::SerializedSample& sample : samples) {
           ++counts[i];
-          if (!queue.push({i, log_time, static_cast<std::uint64_t>(sample.source_timestamp), std::move(sample.cdr)})) {
+          if (!queue.push({i, log_time, std::move(sample)})) {
             return;  // the writer failed: nothing more can be kept
           }
         }
@@ -323,6 +327,8 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   record_cmd->add_option("--chunk-size-kb", settings.chunk_size_kb, "uncompressed size of an MCAP chunk (KiB)")
       ->check(CLI::Range(1.0, 1048576.0));
+  record_cmd->add_option("--compression", settings.compression, "chunk compression: zstd or none")
+      ->check(CLI::IsMember({"zstd", "none"}));
   record_cmd->add_option("--zstd-level", settings.zstd_level, "zstd level (negative: faster)")->check(CLI::Range(-7, 19));
   record_cmd->add_option("--zstd-workers", settings.zstd_workers, "zstd compression threads (0: the writer's own)")
       ->check(CLI::Range(0, 64));

@@ -17,6 +17,34 @@ struct SerdataUnref {
 };
 using SerdataRef = std::unique_ptr<ddsi_serdata, SerdataUnref>;
 
+// A taken serdata and a reference to its serialized bytes, in place (Cyclone's default serdata keeps them
+// in one piece, header included); both references are dropped with it.
+struct SerializedBytes {
+  explicit SerializedBytes(ddsi_serdata* taken) : serdata(taken) {
+    const std::size_t size = ddsi_serdata_size(serdata);
+    referenced = ddsi_serdata_to_ser_ref(serdata, 0, size, &bytes);
+    if (bytes.iov_len != size) {  // not in one piece: a copy of our own
+      ddsi_serdata_to_ser_unref(referenced, &bytes);
+      referenced = nullptr;
+      copy.resize(size);
+      ddsi_serdata_to_ser(serdata, 0, size, copy.data());
+      bytes.iov_base = copy.data();
+      bytes.iov_len = static_cast<ddsrt_iov_len_t>(size);
+    }
+  }
+  ~SerializedBytes() {
+    if (referenced) ddsi_serdata_to_ser_unref(referenced, &bytes);
+    ddsi_serdata_unref(serdata);
+  }
+  SerializedBytes(const SerializedBytes&) = delete;
+  SerializedBytes& operator=(const SerializedBytes&) = delete;
+
+  ddsi_serdata* serdata;
+  ddsi_serdata* referenced = nullptr;
+  ddsrt_iovec_t bytes{};
+  std::vector<std::uint8_t> copy;
+};
+
 // The RTPS encapsulation header: representation identifier (big endian) and options.
 struct Encapsulation {
   std::uint32_t xcdr_version;
@@ -62,11 +90,12 @@ std::size_t SerializedReader::take(std::vector<SerializedSample>& out, std::uint
   const dds_return_t taken = check(dds_takecdr(core_.handle(), serdata.data(), max_samples, infos.data(), DDS_ANY_STATE),
                                    "taking from topic '" + core_.topic_name() + "'");
   for (std::size_t i = 0; i < static_cast<std::size_t>(taken); ++i) {
-    const SerdataRef ref(serdata[i]);
+    auto owner = std::make_shared<SerializedBytes>(serdata[i]);
     if (!infos[i].valid_data) continue;
     SerializedSample sample;
-    sample.cdr.resize(ddsi_serdata_size(ref.get()));
-    ddsi_serdata_to_ser(ref.get(), 0, sample.cdr.size(), sample.cdr.data());
+    sample.data_ = static_cast<const std::uint8_t*>(owner->bytes.iov_base);
+    sample.size_ = owner->bytes.iov_len;
+    sample.owner_ = std::move(owner);
     sample.source_timestamp = infos[i].source_timestamp;
     sample.publication_handle = infos[i].publication_handle;
     out.push_back(std::move(sample));

@@ -27,6 +27,7 @@ constexpr std::uint64_t kRecordHeaderSize = 9;     // opcode u8 + content length
 constexpr std::uint64_t kMessageFieldsSize = 22;   // channel_id, sequence, log_time, publish_time
 constexpr std::uint64_t kFooterContentSize = 20;   // summary_start, summary_offset_start, summary_crc
 const std::string kCompression = "zstd";
+const std::string kNoCompression;  // MCAP: records stored as they are
 
 enum Opcode : std::uint8_t {
   kHeader = 0x01, kFooter = 0x02, kSchema = 0x03, kChannel = 0x04, kMessage = 0x05, kChunk = 0x06,
@@ -865,24 +866,30 @@ void Writer::write(const MessageView& message) {
 void Writer::flush_chunk() {
   auto& impl = *impl_;
   if (impl.chunk.empty()) return;
-  impl.compressed.resize(ZSTD_compressBound(impl.chunk.size()));
-  const auto compressed_size = ZSTD_compress2(impl.zstd.get(), impl.compressed.data(), impl.compressed.size(),
-                                              impl.chunk.data(), impl.chunk.size());
-  require(!ZSTD_isError(compressed_size), path_ + ": zstd: " + ZSTD_getErrorName(compressed_size));
+  const bool compress = options_.compression == Compression::zstd;
+  std::size_t compressed_size = impl.chunk.size();
+  if (compress) {
+    impl.compressed.resize(ZSTD_compressBound(impl.chunk.size()));
+    compressed_size = ZSTD_compress2(impl.zstd.get(), impl.compressed.data(), impl.compressed.size(),
+                                     impl.chunk.data(), impl.chunk.size());
+    require(!ZSTD_isError(compressed_size), path_ + ": zstd: " + ZSTD_getErrorName(compressed_size));
+  }
+  const std::string& compression = compress ? kCompression : kNoCompression;
+  const std::uint8_t* records = compress ? impl.compressed.data() : impl.chunk.data();
 
   // The chunk's fields go through scratch, its compressed records straight from their buffer.
   auto& out = impl.scratch;
   out.push_back(kChunk);
-  put_u64(out, 8 + 8 + 8 + 4 + 4 + kCompression.size() + 8 + compressed_size);
+  put_u64(out, 8 + 8 + 8 + 4 + 4 + compression.size() + 8 + compressed_size);
   put_u64(out, impl.chunk_start_time);
   put_u64(out, impl.chunk_end_time);
   put_u64(out, impl.chunk.size());
   put_u32(out, crc_update(0, impl.chunk.data(), impl.chunk.size()));
-  put_string(out, kCompression);
+  put_string(out, compression);
   put_u64(out, compressed_size);
   const auto chunk_start = impl.file.offset();
   impl.file.write(out);
-  impl.file.write(impl.compressed.data(), compressed_size);
+  impl.file.write(records, compressed_size);
   const auto chunk_length = impl.file.offset() - chunk_start;
   out.clear();
 
@@ -905,7 +912,7 @@ void Writer::flush_chunk() {
   }
   close_u32_length(chunk_index, offsets);
   put_u64(chunk_index, out.size());
-  put_string(chunk_index, kCompression);
+  put_string(chunk_index, compression);
   put_u64(chunk_index, compressed_size);
   put_u64(chunk_index, impl.chunk.size());
   close_record(chunk_index, chunk_index_start);

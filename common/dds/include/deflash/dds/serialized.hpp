@@ -5,9 +5,9 @@
 //   AnyTopic topic(participant, *find_bus_topic("deflash_job_status"));
 //   SerializedReader reader(participant, topic, topic.entry().reader_qos);
 //   std::vector<SerializedSample> samples;
-//   reader.take(samples, 256);                       // samples[i].cdr: encapsulation header + body
+//   reader.take(samples, 256);                       // samples[i].data(): encapsulation header + body
 //   SerializedWriter writer(participant, topic, topic.entry().writer_qos);
-//   writer.write(samples[0].cdr, dds_time());       // the same sample, on the bus again
+//   writer.write(samples[0].bytes(), dds_time());   // the same sample, on the bus again
 //
 // Deserialized<T> turns such bytes back into the idlc-generated struct (checking them first), offline.
 #include <dds/dds.h>
@@ -15,6 +15,7 @@
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -41,10 +42,22 @@ class AnyTopic {
   Entity entity_;
 };
 
-struct SerializedSample {
-  std::vector<std::uint8_t> cdr;  // as serialized on the wire: 4-byte encapsulation header, then the body
-  dds_time_t source_timestamp = 0;  // ns since the Unix epoch, set by the writer
+// A taken sample as serialized on the wire (4-byte encapsulation header, then the body), left where Cyclone
+// received it: no copy. The bytes stay valid for as long as any copy of this object lives.
+class SerializedSample {
+ public:
+  const std::uint8_t* data() const noexcept { return data_; }
+  std::size_t size() const noexcept { return size_; }
+  std::vector<std::uint8_t> bytes() const { return std::vector<std::uint8_t>(data_, data_ + size_); }
+
+  dds_time_t source_timestamp = 0;               // ns since the Unix epoch, set by the writer
   dds_instance_handle_t publication_handle = 0;  // the writer, as this participant knows it
+
+ private:
+  friend class SerializedReader;
+  std::shared_ptr<const void> owner_;  // Cyclone's serialized data, referenced
+  const std::uint8_t* data_ = nullptr;
+  std::size_t size_ = 0;
 };
 
 class SerializedReader {
@@ -70,7 +83,7 @@ class SerializedWriter {
  public:
   SerializedWriter(const Participant& participant, const AnyTopic& topic, const Qos& qos);
 
-  // Writes the serialized sample `cdr` (as SerializedSample::cdr holds it) with the given source timestamp:
+  // Writes the serialized sample `cdr` (as SerializedSample holds it) with the given source timestamp:
   // decoded, then written as a typed sample, which Cyclone serializes to the same bytes. Throws
   // deflash::Error if the bytes are not a valid sample of the topic's type.
   void write(const std::vector<std::uint8_t>& cdr, dds_time_t source_timestamp);

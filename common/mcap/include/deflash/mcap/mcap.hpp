@@ -70,10 +70,13 @@ struct Statistics {
   std::map<std::uint16_t, std::uint64_t> channel_message_counts;
 };
 
+enum class Compression { zstd, none };
+
 struct WriterOptions {
   std::string profile;                    // MCAP header profile; "" = none
   std::string library = "deflash";        // MCAP header library
   std::size_t chunk_size_bytes = 4u << 20;  // a chunk is closed once its uncompressed records reach this
+  Compression compression = Compression::zstd;  // of chunks; none stores the records as they are
   int zstd_level = 1;                     // zstd's levels; negative = faster, less compression
   int zstd_workers = 0;                   // zstd's multithreaded compression; 0 = in the calling thread
   bool sync_on_close = true;              // fsync before close() returns
