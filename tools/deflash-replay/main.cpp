@@ -108,27 +108,34 @@ int replay(const service::BusSettings& bus_settings, const ReplaySettings& setti
     return 1;
   }
 
-  // First pass: the reference models the job names, and the topics to replay.
-  std::set<std::string> model_ids, replayed_topics;
-  if (!settings.job_id.empty()) {
-    audit::read_recording(files, [&](const std::string& topic, const mcap::MessageView& message) {
-      if (topic.empty() || topic == deflash_bus_TOPIC_WORKER_HEARTBEAT || topic == deflash_bus_TOPIC_REFERENCE_MODEL) return;
-      const bus::SampleKeys keys = bus::keys_of(topic, std::vector<std::uint8_t>(message.data, message.data + message.size));
-      if (keys.job_id == settings.job_id && !keys.model_id.empty()) model_ids.insert(keys.model_id);
-    });
+  // One pass first: the topics to replay and, for --job, the reference models the job names (recorded
+  // before or after its samples).
+  std::set<std::string> model_ids, recorded_model_ids, replayed_topics;
+  audit::read_recording(files, [&](const std::string& topic, const mcap::MessageView& message) {
+    if (topic.empty()) return;
+    if (!topic_selected(topic) && (settings.job_id.empty() || topic == deflash_bus_TOPIC_REFERENCE_MODEL)) return;
+    if (settings.job_id.empty()) {
+      replayed_topics.insert(topic);
+      return;
+    }
+    if (topic == deflash_bus_TOPIC_WORKER_HEARTBEAT) return;
+    const bus::SampleKeys keys = bus::keys_of(topic, std::vector<std::uint8_t>(message.data, message.data + message.size));
+    if (topic == deflash_bus_TOPIC_REFERENCE_MODEL) {
+      recorded_model_ids.insert(keys.model_id);
+    } else if (keys.job_id == settings.job_id) {
+      if (!keys.model_id.empty()) model_ids.insert(keys.model_id);
+      if (topic_selected(topic)) replayed_topics.insert(topic);
+    }
+  });
+  if (std::any_of(model_ids.begin(), model_ids.end(), [&](const std::string& id) { return recorded_model_ids.count(id); })) {
+    replayed_topics.insert(deflash_bus_TOPIC_REFERENCE_MODEL);
   }
   const auto selected = [&](const std::string& topic, const std::vector<std::uint8_t>& cdr) {
-    if (!topic_selected(topic)) return false;
+    if (!replayed_topics.count(topic)) return false;
     if (settings.job_id.empty()) return true;
-    if (topic == deflash_bus_TOPIC_WORKER_HEARTBEAT) return false;
     const bus::SampleKeys keys = bus::keys_of(topic, cdr);
     return keys.job_id == settings.job_id || (keys.job_id.empty() && model_ids.count(keys.model_id) > 0);
   };
-  audit::read_recording(files, [&](const std::string& topic, const mcap::MessageView& message) {
-    if (selected(topic, std::vector<std::uint8_t>(message.data, message.data + message.size))) {
-      replayed_topics.insert(topic);
-    }
-  });
   if (replayed_topics.empty()) {
     std::cerr << "deflash-replay: nothing in the recording matched the selection\n";
     return 1;

@@ -8,13 +8,10 @@
 namespace deflash::dds {
 namespace {
 
-// idlc's m_typename is "deflash::bus::JobStatus" already; kept as a function should that ever differ.
-std::string type_name_of(const dds_topic_descriptor_t& descriptor) { return descriptor.m_typename; }
-
 template <typename T>
 TopicEntry entry(Qos writer_qos, Qos reader_qos) {
   const dds_topic_descriptor_t& descriptor = TopicDescriptor<T>::descriptor();
-  return {TopicDescriptor<T>::topic_name, type_name_of(descriptor), &descriptor, std::move(writer_qos),
+  return {TopicDescriptor<T>::topic_name, descriptor.m_typename, &descriptor, std::move(writer_qos),
           std::move(reader_qos)};
 }
 
