@@ -1,1 +1,2 @@
-deflash_test(test_pathfit SOURCES nurbs_test.cpp contour_test.cpp path_test.cpp DEPENDS deflash::pathfit)
+deflash_test(test_pathfit SOURCES nurbs_test.cpp contour_test.cpp path_test.cpp
+  approximation_test.cpp surface_test.cpp iges_test.cpp DEPENDS deflash::pathfit)

@@ -57,4 +57,13 @@ Nurbs interpolate_cubic(const std::vector<Eigen::Vector3d>& points, bool closed,
 // the domain (the end point added for open curves). parameters_out (optional) receives their parameters.
 std::vector<Eigen::Vector3d> sample(const Nurbs& curve, int per_span, std::vector<double>* parameters_out = nullptr);
 
+// Least-squares B-spline approximation of points in order (NURBS Book 9.4.1): the end points are interpolated,
+// chord-length parameters in [0, 1], clamped knots placed by eq. 9.68/9.69 so every knot span holds data.
+// control_count in [degree + 1, points.size()]; at points.size() the result interpolates, with the knots of
+// eq. 9.8 (averaged parameters), as 9.69 would put knots onto parameters there. Weights all 1.
+// parameters_out (optional): parameter of each point.
+// Throws Error for too few points, consecutive coincident points, or an invalid count/degree.
+Nurbs approximate(const std::vector<Eigen::Vector3d>& points, std::size_t control_count, int degree = 3,
+                  std::vector<double>* parameters_out = nullptr);
+
 }  // namespace deflash::pathfit
