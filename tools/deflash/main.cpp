@@ -1,6 +1,7 @@
 // deflash: the command a cell operator or an engineer runs on one casting.
 //
 //   deflash run --reference REF --scan SCAN --out DIR [--config FILE] [--calibration FILE]
+//   deflash seams --template T --scan S --out DIR [--calibration FILE] [...]
 //
 // Exit status: 0 done (a path, or a report that there is no flash to grind); 1 the run failed (registration gate, no contour, bad input data: the
 // reason is printed and in DIR/report.json); 2 the command line or the configuration is wrong.
@@ -12,12 +13,16 @@
 #include <string>
 
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 
 #include "deflash/core/error.hpp"
 #include "deflash/pipeline/options.hpp"
 #include "deflash/pipeline/pipeline.hpp"
 #include "deflash/pipeline/summary.hpp"
+#include "deflash/io/file.hpp"
 #include "deflash/robot/calibration.hpp"
+#include "deflash/robot/rapid.hpp"
+#include "deflash/seams/inspection.hpp"
 
 namespace {
 
@@ -98,6 +103,80 @@ int run_command(const std::filesystem::path& reference_file, const std::filesyst
   return 0;
 }
 
+struct SeamsCommand {
+  std::filesystem::path template_file, scan_file, out_dir, calibration_file;
+  deflash::seams::InspectionOptions options;
+  bool quiet = false;
+};
+
+// Laser-profile seam inspection: the table on stdout, seams.json, deviation.png, seams.igs and, with a
+// calibration, one RAPID module per polishing pass.
+int seams_command(SeamsCommand& command) {
+  namespace seams = deflash::seams;
+  std::optional<deflash::robot::Calibration> calibration;
+  try {
+    seams::validate(command.options);
+    if (!command.calibration_file.empty()) calibration = deflash::robot::load_calibration(command.calibration_file);
+  } catch (const deflash::Error& e) {
+    std::cerr << "deflash seams: configuration: " << e.what() << "\n";
+    return 2;
+  }
+  std::error_code ec;
+  std::filesystem::create_directories(command.out_dir, ec);
+  if (ec) {
+    std::cerr << "deflash seams: cannot create output directory " << command.out_dir << ": " << ec.message() << "\n";
+    return 2;
+  }
+  const std::filesystem::path report_file = command.out_dir / "seams.json";
+  try {
+    const auto start = Clock::now();
+    const deflash::profile::ProfileScan template_scan = deflash::profile::read_profile_scan(command.template_file);
+    const deflash::profile::ProfileScan scan = deflash::profile::read_profile_scan(command.scan_file);
+    const double load_ms = ms_since(start);
+    const seams::InspectionTemplate prepared = seams::prepare_inspection_template(template_scan, command.options);
+    const double template_ms = ms_since(start) - load_ms;
+    const seams::Inspection inspection = seams::inspect(prepared, scan, command.options);
+    deflash::io::write_file_atomically(
+        report_file, seams::seams_json(inspection, {command.template_file.string(), command.scan_file.string()}));
+    seams::write_deviation_png(inspection, command.out_dir / "deviation.png");
+    seams::write_seams_iges(inspection, command.out_dir / "seams.igs", command.scan_file.filename().string());
+    std::vector<std::string> programs;
+    if (calibration) {
+      const Eigen::Matrix4d T = deflash::robot::T_scan_to_workobject(*calibration);
+      for (const seams::PolishingPass& pass : inspection.passes) {
+        deflash::robot::RapidOptions rapid;
+        rapid.module_name = "Seam" + std::to_string(pass.feature_id) + "Pass" + std::to_string(pass.pass);
+        rapid.speed_mm_s = pass.feed_mm_s;
+        const auto program = deflash::robot::write_rapid_module(deflash::robot::transform_poses(pass.waypoints_scan, T), false,
+                                                                *calibration, rapid, command.scan_file.filename().string());
+        const std::string name = "polish_seam" + std::to_string(pass.feature_id) + "_pass" + std::to_string(pass.pass) + ".mod";
+        deflash::io::write_file_atomically(command.out_dir / name, program.module_text);
+        programs.push_back(name);
+      }
+    }
+    if (!command.quiet) {
+      std::cout << seams::seams_table(inspection);
+      std::printf("\ntime: load %.0f ms, template %.0f ms, inspection %.0f ms (filter %.0f, align %.0f, deviation %.0f, "
+                  "features %.0f, surfaces %.0f, polishing %.0f)\n",
+                  load_ms, template_ms, inspection.timings.total_ms, inspection.timings.filter_ms,
+                  inspection.timings.align_ms, inspection.timings.deviation_ms, inspection.timings.features_ms,
+                  inspection.timings.surfaces_ms, inspection.timings.polishing_ms);
+      std::cout << "wrote " << (command.out_dir / "seams.json").string() << ", deviation.png, seams.igs";
+      for (const std::string& name : programs) std::cout << ", " << name;
+      std::cout << "\n";
+    }
+  } catch (const std::exception& e) {
+    std::cerr << "deflash seams: FAILED: " << e.what() << "\n";
+    try {
+      const nlohmann::json failed = {{"schema", "deflash.seams/1"}, {"status", "failed"}, {"failure", e.what()}};
+      deflash::io::write_file_atomically(report_file, failed.dump(1) + "\n");
+    } catch (const std::exception&) {
+    }
+    return 1;
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -121,6 +200,38 @@ int main(int argc, char** argv) {
       ->check(CLI::ExistingFile);
   run->add_flag("--quiet,-q", quiet, "Print nothing on success");
 
+  SeamsCommand seams;
+  CLI::App* seams_app = app.add_subcommand(
+      "seams", "Measure raised features (weld seams, burrs) of a laser-profile scan against its template");
+  seams_app->add_option("--template", seams.template_file,
+                        "Scan of a defect-free part: profile-scan descriptor (.yaml) or organized .pcd, mm")
+      ->required()->check(CLI::ExistingFile);
+  seams_app->add_option("--scan", seams.scan_file, "Scan of the part: profile-scan descriptor (.yaml) or organized .pcd, mm")
+      ->required()->check(CLI::ExistingFile);
+  seams_app->add_option("--out", seams.out_dir, "Output directory (seams.json, deviation.png, seams.igs)")->required();
+  seams_app->add_option("--calibration", seams.calibration_file,
+                        "Scanner-to-robot calibration (YAML): also write one RAPID module per polishing pass")
+      ->check(CLI::ExistingFile);
+  seams_app->add_option("--intervals", seams.options.features.intervals, "Intervals of the inspection table per feature")
+      ->capture_default_str();
+  seams_app->add_option("--threshold-mm", seams.options.features.threshold_mm,
+                        "Deviation above which a point is raised, mm (0: 8 x the scan's noise, at least 0.05)")
+      ->capture_default_str();
+  seams_app->add_option("--sigma-cells", seams.options.filter.sigma_cells, "Gaussian filter sigma, grid cells")
+      ->capture_default_str();
+  seams_app->add_flag("--no-filter", [&](std::int64_t) { seams.options.filter_enabled = false; }, "Do not filter the grids");
+  seams_app->add_flag("--same-fixture", [&](std::int64_t) { seams.options.alignment.enabled = false; },
+                      "Scan and template share a fixture: no ICP");
+  seams_app->add_option("--control-spacing-mm", seams.options.regions.control_spacing_mm,
+                        "Surface control point spacing, mm")->capture_default_str();
+  seams_app->add_option("--max-depth-mm", seams.options.polishing.max_depth_per_pass_mm, "Most material per polishing pass, mm")
+      ->capture_default_str();
+  seams_app->add_option("--force-n", seams.options.polishing.contact_force_n, "Contact force of the roughing passes, N")
+      ->capture_default_str();
+  seams_app->add_option("--feed-mm-s", seams.options.polishing.feed_mm_s, "Feed of the roughing passes, mm/s")
+      ->capture_default_str();
+  seams_app->add_flag("--quiet,-q", seams.quiet, "Print nothing on success");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -128,5 +239,6 @@ int main(int argc, char** argv) {
     return code == 0 ? 0 : 2;
   }
   if (*run) return run_command(reference, scan, out, config, calibration, quiet);
+  if (*seams_app) return seams_command(seams);
   return 2;
 }

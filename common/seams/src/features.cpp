@@ -1,0 +1,604 @@
+#include "deflash/seams/features.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <queue>
+
+#include <Eigen/Dense>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "deflash/core/error.hpp"
+#include "deflash/geometry/geometry.hpp"
+#include "deflash/geometry/kd_tree.hpp"
+#include "deflash/geometry/parallel.hpp"
+
+namespace deflash::seams {
+namespace {
+
+using geometry::to_eigen;
+using Vec3 = Eigen::Vector3d;
+constexpr std::int32_t kMissing = -1;
+// Grid neighbourhood of the grouping and the geodesic ordering: three cells either way, so that up to two
+// lost profiles (or dropped points) in a row inside a feature do not cut it in two.
+constexpr int kReach = 3;
+
+std::string format(const char* pattern, double value) {
+  char text[64];
+  std::snprintf(text, sizeof text, pattern, value);
+  return text;
+}
+
+double median_of(std::vector<double> values) {
+  if (values.empty()) return 0;
+  const auto middle = values.begin() + std::ptrdiff_t(values.size() / 2);
+  std::nth_element(values.begin(), middle, values.end());
+  return *middle;
+}
+
+// The grid as a dense image of point indices.
+struct GridIndex {
+  int width = 0, height = 0;
+  std::vector<std::int32_t> point_at;  // per cell, kMissing where the scan has no point
+  double row_spacing_mm = 0;           // median distance between neighbours along a profile
+  double column_spacing_mm = 0;        // ... and between profiles
+};
+
+GridIndex index_grid(const PointCloud& scan) {
+  GridIndex grid;
+  grid.width = int(scan.grid.width);
+  grid.height = int(scan.grid.height);
+  grid.point_at.assign(scan.grid.cell_count(), kMissing);
+  for (std::size_t i = 0; i < scan.size(); ++i) grid.point_at[scan.grid.cell[i]] = std::int32_t(i);
+  std::vector<double> along, across;
+  const int step = std::max(1, grid.height / 50);
+  for (int row = 0; row + 1 < grid.height; row += step)
+    for (int column = 0; column + 1 < grid.width; column += 7) {
+      const std::int32_t a = grid.point_at[std::size_t(row) * std::size_t(grid.width) + std::size_t(column)];
+      const std::int32_t b = grid.point_at[std::size_t(row) * std::size_t(grid.width) + std::size_t(column + 1)];
+      const std::int32_t c = grid.point_at[std::size_t(row + 1) * std::size_t(grid.width) + std::size_t(column)];
+      if (a == kMissing) continue;
+      if (b != kMissing) along.push_back((to_eigen(scan.points[std::size_t(a)]) - to_eigen(scan.points[std::size_t(b)])).norm());
+      if (c != kMissing) across.push_back((to_eigen(scan.points[std::size_t(a)]) - to_eigen(scan.points[std::size_t(c)])).norm());
+    }
+  grid.row_spacing_mm = median_of(std::move(along));
+  grid.column_spacing_mm = median_of(std::move(across));
+  return grid;
+}
+
+// 8-connected (within kReach cells) pieces of the raised cells; each piece's points in cell order.
+std::vector<std::vector<std::uint32_t>> raised_pieces(const GridIndex& grid, const std::vector<float>& deviation_mm,
+                                                     double threshold_mm) {
+  const std::size_t cells = grid.point_at.size();
+  std::vector<char> raised(cells, 0);
+  for (std::size_t cell = 0; cell < cells; ++cell) {
+    const std::int32_t i = grid.point_at[cell];
+    raised[cell] = i != kMissing && deviation_mm[std::size_t(i)] > threshold_mm;  // NaN: not raised
+  }
+  std::vector<std::vector<std::uint32_t>> pieces;
+  std::vector<std::size_t> stack;
+  for (std::size_t seed = 0; seed < cells; ++seed) {
+    if (!raised[seed]) continue;
+    std::vector<std::uint32_t> piece;
+    raised[seed] = 0;
+    stack.push_back(seed);
+    while (!stack.empty()) {
+      const std::size_t cell = stack.back();
+      stack.pop_back();
+      piece.push_back(std::uint32_t(grid.point_at[cell]));
+      const int row = int(cell / std::size_t(grid.width)), column = int(cell % std::size_t(grid.width));
+      for (int dr = -kReach; dr <= kReach; ++dr)
+        for (int dc = -kReach; dc <= kReach; ++dc) {
+          const int r = row + dr, c = column + dc;
+          if (r < 0 || c < 0 || r >= grid.height || c >= grid.width) continue;
+          const std::size_t next = std::size_t(r) * std::size_t(grid.width) + std::size_t(c);
+          if (raised[next]) {
+            raised[next] = 0;
+            stack.push_back(next);
+          }
+        }
+    }
+    std::sort(piece.begin(), piece.end());
+    pieces.push_back(std::move(piece));
+  }
+  return pieces;
+}
+
+// Geodesic distances (mm, over the grid within the piece) from one of its points to all of them.
+std::vector<double> geodesic_from(const PointCloud& scan, const GridIndex& grid, const std::vector<std::uint32_t>& piece,
+                                  std::size_t source) {
+  // Local index of each cell of the piece.
+  std::vector<std::int32_t> local(grid.point_at.size(), kMissing);
+  for (std::size_t k = 0; k < piece.size(); ++k) local[scan.grid.cell[piece[k]]] = std::int32_t(k);
+  std::vector<double> distance(piece.size(), std::numeric_limits<double>::infinity());
+  using Entry = std::pair<double, std::size_t>;
+  std::priority_queue<Entry, std::vector<Entry>, std::greater<>> queue;
+  distance[source] = 0;
+  queue.push({0, source});
+  while (!queue.empty()) {
+    const auto [d, k] = queue.top();
+    queue.pop();
+    if (d > distance[k]) continue;
+    const std::uint32_t cell = scan.grid.cell[piece[k]];
+    const int row = int(cell / std::uint32_t(grid.width)), column = int(cell % std::uint32_t(grid.width));
+    const Vec3 p = to_eigen(scan.points[piece[k]]);
+    for (int dr = -kReach; dr <= kReach; ++dr)
+      for (int dc = -kReach; dc <= kReach; ++dc) {
+        const int r = row + dr, c = column + dc;
+        if ((dr == 0 && dc == 0) || r < 0 || c < 0 || r >= grid.height || c >= grid.width) continue;
+        const std::int32_t next = local[std::size_t(r) * std::size_t(grid.width) + std::size_t(c)];
+        if (next == kMissing) continue;
+        const double candidate = d + (to_eigen(scan.points[piece[std::size_t(next)]]) - p).norm();
+        if (candidate < distance[std::size_t(next)]) {
+          distance[std::size_t(next)] = candidate;
+          queue.push({candidate, std::size_t(next)});
+        }
+      }
+  }
+  return distance;
+}
+
+std::size_t farthest(const std::vector<double>& distance) {
+  std::size_t best = 0;
+  for (std::size_t k = 1; k < distance.size(); ++k)
+    if (distance[k] > distance[best]) best = k;
+  return best;
+}
+
+std::size_t control_count_for(double length_mm, std::size_t point_count, double control_spacing_mm) {
+  const auto wanted = std::size_t(std::lround(length_mm / control_spacing_mm)) + 3;
+  return std::clamp<std::size_t>(wanted, 4, std::max<std::size_t>(4, point_count));
+}
+
+// First centerline: deviation-weighted centroids of the piece's points binned by geodesic distance from the
+// end that comes first in the grid.
+std::vector<Vec3> ordered_centroids(const PointCloud& scan, const GridIndex& grid, const std::vector<std::uint32_t>& piece,
+                                    const std::vector<float>& deviation_mm, double bin_mm, double& length_mm) {
+  const std::size_t a = farthest(geodesic_from(scan, grid, piece, 0));
+  std::vector<double> from_a = geodesic_from(scan, grid, piece, a);
+  const std::size_t b = farthest(from_a);
+  length_mm = from_a[b];
+  const bool reverse = piece[b] < piece[a];  // start at the end with the lower grid cell
+  const auto bins = std::size_t(std::ceil(length_mm / bin_mm)) + 1;
+  std::vector<Vec3> sum(bins, Vec3::Zero());
+  std::vector<double> weight(bins, 0);
+  for (std::size_t k = 0; k < piece.size(); ++k) {
+    if (!std::isfinite(from_a[k])) continue;
+    const double s = reverse ? length_mm - from_a[k] : from_a[k];
+    const auto bin = std::min(bins - 1, std::size_t(std::max(0.0, s / bin_mm)));
+    const double w = double(deviation_mm[piece[k]]);
+    sum[bin] += w * to_eigen(scan.points[piece[k]]);
+    weight[bin] += w;
+  }
+  std::vector<Vec3> centroids;
+  for (std::size_t bin = 0; bin < bins; ++bin)
+    if (weight[bin] > 0) {
+      const Vec3 c = sum[bin] / weight[bin];
+      if (centroids.empty() || (c - centroids.back()).norm() > 1e-3) centroids.push_back(c);
+    }
+  return centroids;
+}
+
+// The points around one feature, searchable: the piece's cells dilated on the grid by `reach_mm`.
+struct Neighbourhood {
+  std::vector<std::uint32_t> points;   // scan indices
+  std::unique_ptr<geometry::KdTree> tree;
+};
+
+Neighbourhood neighbourhood_of(const PointCloud& scan, const GridIndex& grid, const std::vector<std::uint32_t>& piece,
+                               double reach_mm) {
+  int row0 = grid.height, row1 = -1, column0 = grid.width, column1 = -1;
+  for (std::uint32_t i : piece) {
+    const int row = int(scan.grid.cell[i] / std::uint32_t(grid.width)), column = int(scan.grid.cell[i] % std::uint32_t(grid.width));
+    row0 = std::min(row0, row), row1 = std::max(row1, row), column0 = std::min(column0, column), column1 = std::max(column1, column);
+  }
+  const int reach_rows = int(std::ceil(reach_mm / std::max(grid.column_spacing_mm, 1e-6)));
+  const int reach_columns = int(std::ceil(reach_mm / std::max(grid.row_spacing_mm, 1e-6)));
+  row0 = std::max(0, row0 - reach_rows), row1 = std::min(grid.height - 1, row1 + reach_rows);
+  column0 = std::max(0, column0 - reach_columns), column1 = std::min(grid.width - 1, column1 + reach_columns);
+  cv::Mat mask = cv::Mat::zeros(row1 - row0 + 1, column1 - column0 + 1, CV_8UC1);
+  for (std::uint32_t i : piece) {
+    const int row = int(scan.grid.cell[i] / std::uint32_t(grid.width)), column = int(scan.grid.cell[i] % std::uint32_t(grid.width));
+    mask.at<std::uint8_t>(row - row0, column - column0) = 255;
+  }
+  cv::Mat dilated;
+  cv::dilate(mask, dilated, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * reach_columns + 1, 2 * reach_rows + 1)));
+  Neighbourhood hood;
+  std::vector<Point3f> points;
+  for (int r = 0; r < dilated.rows; ++r)
+    for (int c = 0; c < dilated.cols; ++c) {
+      if (!dilated.at<std::uint8_t>(r, c)) continue;
+      const std::int32_t i = grid.point_at[std::size_t(r + row0) * std::size_t(grid.width) + std::size_t(c + column0)];
+      if (i == kMissing) continue;
+      hood.points.push_back(std::uint32_t(i));
+      points.push_back(scan.points[std::size_t(i)]);
+    }
+  hood.tree = std::make_unique<geometry::KdTree>(std::move(points));
+  return hood;
+}
+
+struct SectionSettings {
+  double threshold_mm = 0;
+  double half_width_mm = 0;     // of the section, feature and surface beside it
+  double half_thickness_mm = 0;
+  double bin_mm = 0;
+  double footprint_margin_mm = 0;
+};
+
+// Lateral position (mm) where the flank between bins j and j + step crosses `level`, walking outward from
+// the crest; NaN when it never does.
+double flank_crossing(const std::vector<double>& mean, const std::vector<double>& position, std::size_t crest, int step,
+                      double level) {
+  std::size_t inner = crest;
+  for (auto j = std::ptrdiff_t(crest) + step; j >= 0 && j < std::ptrdiff_t(mean.size()); j += step) {
+    if (std::isnan(mean[std::size_t(j)])) continue;  // empty bin: bridge it
+    if (mean[std::size_t(j)] < level) {
+      const double t = (mean[inner] - level) / (mean[inner] - mean[std::size_t(j)]);
+      return position[inner] + t * (position[std::size_t(j)] - position[inner]);
+    }
+    inner = std::size_t(j);
+  }
+  return std::numeric_limits<double>::quiet_NaN();
+}
+
+// The base on one side: crossings of 15 %..65 % of the height (below that the smoothing of the scan
+// rounds a steep toe outwards), x(level) by least squares as a quadratic,
+// evaluated at level 0. NaN when fewer than 4 levels were crossed.
+double base_position(const std::vector<double>& mean, const std::vector<double>& position, std::size_t crest, int step,
+                     double baseline, double height) {
+  Eigen::Matrix<double, Eigen::Dynamic, 3> A(11, 3);
+  Eigen::VectorXd x(11);
+  int rows = 0;
+  for (int k = 0; k <= 10; ++k) {
+    const double f = 0.15 + 0.05 * k;
+    const double d = flank_crossing(mean, position, crest, step, baseline + f * height);
+    if (std::isnan(d)) continue;
+    A.row(rows) << 1, f, f * f;
+    x(rows) = d;
+    ++rows;
+  }
+  if (rows < 4) return std::numeric_limits<double>::quiet_NaN();
+  const Eigen::Vector3d c = A.topRows(rows).colPivHouseholderQr().solve(x.head(rows));
+  return c(0);
+}
+
+// A cross-section's plane: through `centre`, across the centerline, upright on the surface.
+struct SectionFrame {
+  double s_mm = 0;
+  Vec3 centre = Vec3::Zero();
+  Vec3 tangent = Vec3::UnitX(), normal = Vec3::UnitZ(), across = Vec3::UnitY();
+  bool valid = false;
+};
+
+// A point of a section's slab and its signed distance across the centerline (mm).
+struct SlabPoint {
+  std::uint32_t index;
+  double across;
+};
+
+// One cross-section from the points of its slab: width, height, offset and the base's middle.
+// footprint (optional) receives its points within the base plus margin.
+Station measure_section(const PointCloud& scan, const DeviationResult& deviation, const SectionFrame& frame,
+                        const std::vector<SlabPoint>& slab, const SectionSettings& settings,
+                        std::vector<std::uint32_t>* footprint) {
+  Station station;
+  station.s_mm = frame.s_mm;
+  if (!frame.valid) return station;
+  station.tangent_scan = frame.tangent;
+  station.normal_scan = frame.normal;
+  const auto bins = std::size_t(std::ceil(2 * settings.half_width_mm / settings.bin_mm));
+  std::vector<double> sum(bins, 0);
+  std::vector<std::size_t> count(bins, 0);
+  for (const SlabPoint& p : slab) {
+    const auto bin = std::size_t((p.across + settings.half_width_mm) / settings.bin_mm);
+    if (bin >= bins) continue;
+    sum[bin] += double(deviation.deviation_mm[p.index]);
+    ++count[bin];
+  }
+  std::vector<double> mean(bins), position(bins);
+  for (std::size_t j = 0; j < bins; ++j) {
+    mean[j] = count[j] ? sum[j] / double(count[j]) : std::numeric_limits<double>::quiet_NaN();
+    position[j] = -settings.half_width_mm + (double(j) + 0.5) * settings.bin_mm;
+  }
+  // Crest: the highest bin within the feature's part of the section (the margins are surface).
+  std::size_t crest = bins;
+  for (std::size_t j = 0; j < bins; ++j)
+    if (!std::isnan(mean[j]) && std::abs(position[j]) <= settings.half_width_mm - 0.5 * settings.footprint_margin_mm &&
+        (crest == bins || mean[j] > mean[crest]))
+      crest = j;
+  if (crest == bins || mean[crest] <= settings.threshold_mm) return station;
+  // Crest height: a parabola through the top bins (noise would bias the largest bin upwards).
+  double crest_mm = mean[crest];
+  {
+    Eigen::Matrix<double, Eigen::Dynamic, 3> A(0, 3);
+    std::vector<double> xs, ys;
+    for (int step : {-1, 1})
+      for (auto j = std::ptrdiff_t(crest) + (step > 0 ? 0 : -1); j >= 0 && j < std::ptrdiff_t(bins); j += step) {
+        if (std::isnan(mean[std::size_t(j)])) continue;
+        if (mean[std::size_t(j)] < 0.8 * mean[crest]) break;
+        xs.push_back(position[std::size_t(j)] - position[crest]);
+        ys.push_back(mean[std::size_t(j)]);
+      }
+    if (xs.size() >= 5) {
+      A.resize(Eigen::Index(xs.size()), 3);
+      Eigen::VectorXd y(Eigen::Index(xs.size()));
+      for (std::size_t k = 0; k < xs.size(); ++k) {
+        A.row(Eigen::Index(k)) << 1, xs[k], xs[k] * xs[k];
+        y(Eigen::Index(k)) = ys[k];
+      }
+      const Eigen::Vector3d c = A.colPivHouseholderQr().solve(y);
+      const double top = c(2) < 0 ? -c(1) / (2 * c(2)) : 0;
+      const double lo = *std::min_element(xs.begin(), xs.end()), hi = *std::max_element(xs.begin(), xs.end());
+      if (c(2) < 0 && top >= lo && top <= hi) crest_mm = c(0) + c(1) * top + c(2) * top * top;
+    }
+  }
+  // Baseline: the surface beside the feature, beyond where each flank falls below the threshold.
+  const auto margin_bins = std::ptrdiff_t(std::ceil(0.5 / settings.bin_mm));
+  std::vector<double> beside[2];
+  for (int side = 0; side < 2; ++side) {
+    const int step = side == 0 ? -1 : 1;
+    std::ptrdiff_t j = std::ptrdiff_t(crest);
+    while (j >= 0 && j < std::ptrdiff_t(bins) && (std::isnan(mean[std::size_t(j)]) || mean[std::size_t(j)] >= settings.threshold_mm))
+      j += step;
+    for (j += step * margin_bins; j >= 0 && j < std::ptrdiff_t(bins); j += step)
+      if (!std::isnan(mean[std::size_t(j)])) beside[side].push_back(mean[std::size_t(j)]);
+  }
+  if (beside[0].size() < 2 || beside[1].size() < 2) return station;  // one side off the scan
+  std::vector<double> both = beside[0];
+  both.insert(both.end(), beside[1].begin(), beside[1].end());
+  const double baseline = median_of(std::move(both));
+  const double height = crest_mm - baseline;
+  if (height <= settings.threshold_mm) return station;
+  const double left = base_position(mean, position, crest, -1, baseline, height);
+  const double right = base_position(mean, position, crest, +1, baseline, height);
+  if (std::isnan(left) || std::isnan(right) || right <= left) return station;
+  station.width_mm = right - left;
+  station.height_mm = height;
+  station.offset_mm = 0.5 * (left + right);
+  // Middle of the base on the template surface: the points over it, each moved down its deviation.
+  Vec3 base = Vec3::Zero();
+  std::size_t over = 0;
+  const double half_band = std::max(settings.bin_mm, 0.25);
+  for (const SlabPoint& p : slab) {
+    if (std::abs(p.across - station.offset_mm) <= half_band) {
+      base += to_eigen(scan.points[p.index]) - double(deviation.deviation_mm[p.index]) * to_eigen(deviation.normals_scan[p.index]);
+      ++over;
+    }
+    if (footprint && std::abs(p.across - station.offset_mm) <= 0.5 * station.width_mm + settings.footprint_margin_mm)
+      footprint->push_back(p.index);
+  }
+  if (over == 0) return station;
+  station.point_scan = base / double(over);
+  station.valid = true;
+  return station;
+}
+
+std::vector<Station> measure_stations(const PointCloud& scan, const DeviationResult& deviation, const Neighbourhood& hood,
+                                      const pathfit::Nurbs& curve, const ArcLengthTable& table, double spacing_mm,
+                                      const SectionSettings& settings, std::vector<int>* footprint, int id) {
+  const double length = table.total_mm();
+  const auto count = std::size_t(std::max(1.0, std::floor(length / spacing_mm)));
+  const double step = length / double(count);
+  // The section planes: the tangent made perpendicular to the template's normal at the nearest point.
+  std::vector<SectionFrame> frames(count);
+  std::vector<Point3f> centres(count);
+  for (std::size_t k = 0; k < count; ++k) {
+    SectionFrame& f = frames[k];
+    f.s_mm = (double(k) + 0.5) * step;
+    const std::vector<Vec3> d = curve.derivatives(table.parameter_at(f.s_mm), 1);
+    f.centre = d[0];
+    centres[k] = geometry::to_point(d[0]);
+    f.normal = to_eigen(deviation.normals_scan[hood.points[hood.tree->nearest(centres[k]).index]]).normalized();
+    const Vec3 t = d[1] - d[1].dot(f.normal) * f.normal;
+    f.valid = t.norm() > 1e-9 * d[1].norm() && d[1].norm() > 0;
+    if (!f.valid) continue;
+    f.tangent = t.normalized();
+    f.across = f.normal.cross(f.tangent);
+  }
+  // Each point into the slabs it lies in: those of the stations around its nearest section centre (slabs
+  // overlap when they are thicker than the spacing).
+  const geometry::KdTree centre_tree(centres);
+  const auto around = std::ptrdiff_t(std::ceil(settings.half_thickness_mm / step)) + 1;
+  std::vector<std::vector<SlabPoint>> slabs(count);
+  for (std::uint32_t i : hood.points) {
+    if (std::isnan(deviation.deviation_mm[i])) continue;
+    const Vec3 q = to_eigen(scan.points[i]);
+    const auto nearest = std::ptrdiff_t(centre_tree.nearest(scan.points[i]).index);
+    for (std::ptrdiff_t j = std::max<std::ptrdiff_t>(0, nearest - around);
+         j <= std::min<std::ptrdiff_t>(std::ptrdiff_t(count) - 1, nearest + around); ++j) {
+      const SectionFrame& f = frames[std::size_t(j)];
+      if (!f.valid) continue;
+      const Vec3 v = q - f.centre;
+      if (std::abs(v.dot(f.tangent)) > settings.half_thickness_mm) continue;
+      const double across = v.dot(f.across);
+      if (std::abs(across) < settings.half_width_mm) slabs[std::size_t(j)].push_back({i, across});
+    }
+  }
+  std::vector<Station> stations(count);
+  std::vector<std::vector<std::uint32_t>> marked(footprint ? count : 0);
+  geometry::parallel_for(
+      count,
+      [&](std::size_t begin, std::size_t end) {
+        for (std::size_t k = begin; k < end; ++k)
+          stations[k] = measure_section(scan, deviation, frames[k], slabs[k], settings, footprint ? &marked[k] : nullptr);
+      },
+      8);
+  for (const auto& points : marked)
+    for (std::uint32_t i : points) (*footprint)[i] = id;
+  return stations;
+}
+
+// The first and last sections lie half a station inside the feature's ends (and a section cut by the scan's
+// edge finds no base): the centerline is carried on along its end tangents to where the feature's points
+// near its axis end.
+void extend_to_piece_ends(const PointCloud& scan, const DeviationResult& deviation, const std::vector<std::uint32_t>& piece,
+                          std::vector<Vec3>& bases) {
+  auto reach_beyond = [&](const Vec3& end, const Vec3& outward) {
+    double reach = 0;
+    for (std::uint32_t i : piece) {
+      // Where the point stands on the template surface, so that its height does not count as distance.
+      const Vec3 v = to_eigen(scan.points[i]) - double(deviation.deviation_mm[i]) * to_eigen(deviation.normals_scan[i]) - end;
+      const double along = v.dot(outward);
+      if (along > reach && (v - along * outward).norm() < 0.5) reach = along;
+    }
+    return reach;
+  };
+  const std::size_t n = bases.size();
+  const Vec3 start_out = (bases[0] - bases[std::min<std::size_t>(3, n - 1)]).normalized();
+  const Vec3 end_out = (bases[n - 1] - bases[n - 1 - std::min<std::size_t>(3, n - 1)]).normalized();
+  const double before = reach_beyond(bases.front(), start_out), after = reach_beyond(bases.back(), end_out);
+  if (before > 0.05) bases.insert(bases.begin(), bases.front() + before * start_out);
+  if (after > 0.05) bases.push_back(bases.back() + after * end_out);
+}
+
+std::vector<Interval> interval_means(const std::vector<Station>& stations, double length_mm, int intervals) {
+  std::vector<Interval> out(static_cast<std::size_t>(intervals));
+  std::vector<double> width_sum(out.size(), 0), height_sum(out.size(), 0);
+  for (std::size_t k = 0; k < out.size(); ++k) {
+    out[k].s_from_mm = length_mm * double(k) / intervals;
+    out[k].s_to_mm = length_mm * double(k + 1) / intervals;
+  }
+  for (const Station& station : stations) {
+    if (!station.valid) continue;
+    const auto k = std::min(out.size() - 1, std::size_t(station.s_mm / length_mm * intervals));
+    width_sum[k] += station.width_mm;
+    height_sum[k] += station.height_mm;
+    ++out[k].stations;
+  }
+  for (std::size_t k = 0; k < out.size(); ++k) {
+    const double n = double(out[k].stations);
+    out[k].width_mm = n > 0 ? width_sum[k] / n : std::numeric_limits<double>::quiet_NaN();
+    out[k].height_mm = n > 0 ? height_sum[k] / n : std::numeric_limits<double>::quiet_NaN();
+  }
+  return out;
+}
+
+}  // namespace
+
+void validate(const FeatureOptions& o) {
+  auto positive = [](double value, const char* name, const char* unit) {
+    require(std::isfinite(value) && value > 0,
+            std::string("features: ") + name + " must be > 0 " + unit + ", got " + format("%g", value));
+  };
+  require(std::isfinite(o.threshold_mm) && o.threshold_mm >= 0,
+          "features: threshold_mm must be >= 0 mm (0: auto), got " + format("%g", o.threshold_mm));
+  positive(o.min_threshold_mm, "min_threshold_mm", "mm");
+  require(o.min_points >= 10, "features: min_points must be >= 10, got " + std::to_string(o.min_points));
+  positive(o.min_length_mm, "min_length_mm", "mm");
+  require(o.intervals >= 1 && o.intervals <= 100, "features: intervals must be 1..100, got " + std::to_string(o.intervals));
+  positive(o.station_spacing_mm, "station_spacing_mm", "mm");
+  positive(o.section_thickness_mm, "section_thickness_mm", "mm");
+  positive(o.section_margin_mm, "section_margin_mm", "mm");
+  require(std::isfinite(o.bin_mm) && o.bin_mm >= 0, "features: bin_mm must be >= 0 mm (0: auto), got " + format("%g", o.bin_mm));
+  positive(o.centerline_control_spacing_mm, "centerline_control_spacing_mm", "mm");
+  require(std::isfinite(o.footprint_margin_mm) && o.footprint_margin_mm >= 0,
+          "features: footprint_margin_mm must be >= 0 mm, got " + format("%g", o.footprint_margin_mm));
+}
+
+double ArcLengthTable::parameter_at(double s_mm) const {
+  if (parameters.empty()) return 0;
+  s_mm = std::clamp(s_mm, 0.0, total_mm());
+  const auto it = std::lower_bound(lengths_mm.begin(), lengths_mm.end(), s_mm);
+  if (it == lengths_mm.begin()) return parameters.front();
+  if (it == lengths_mm.end()) return parameters.back();
+  const auto k = std::size_t(it - lengths_mm.begin());
+  const double span = lengths_mm[k] - lengths_mm[k - 1];
+  const double t = span > 0 ? (s_mm - lengths_mm[k - 1]) / span : 0;
+  return parameters[k - 1] + t * (parameters[k] - parameters[k - 1]);
+}
+
+ArcLengthTable arc_length_table(const pathfit::Nurbs& curve, int samples_per_span) {
+  ArcLengthTable table;
+  const std::vector<Vec3> points = pathfit::sample(curve, samples_per_span, &table.parameters);
+  table.lengths_mm.resize(points.size(), 0);
+  for (std::size_t k = 1; k < points.size(); ++k)
+    table.lengths_mm[k] = table.lengths_mm[k - 1] + (points[k] - points[k - 1]).norm();
+  return table;
+}
+
+FeatureResult extract_features(const PointCloud& scan, const DeviationResult& deviation, const FeatureOptions& options) {
+  validate(options);
+  require(scan.organized(), "features: the scan must be a profile grid (an organized cloud)");
+  require(deviation.deviation_mm.size() == scan.size() && deviation.normals_scan.size() == scan.size(),
+          "features: " + std::to_string(scan.size()) + " scan points but " + std::to_string(deviation.deviation_mm.size()) +
+              " deviations");
+  const GridIndex grid = index_grid(scan);
+  FeatureResult result;
+  result.threshold_mm =
+      options.threshold_mm > 0 ? options.threshold_mm : std::max(options.min_threshold_mm, 8 * deviation.noise_sigma_mm);
+  result.footprint.assign(scan.size(), 0);
+  for (std::size_t i = 0; i < scan.size(); ++i)
+    if (std::isnan(deviation.deviation_mm[i])) result.footprint[i] = -1;
+  const double spacing = std::max(grid.row_spacing_mm, grid.column_spacing_mm);
+  const double bin_mm = options.bin_mm > 0 ? options.bin_mm : std::max(2 * std::min(grid.row_spacing_mm, grid.column_spacing_mm), 0.02);
+
+  for (std::vector<std::uint32_t>& piece : raised_pieces(grid, deviation.deviation_mm, result.threshold_mm)) {
+    if (piece.size() < options.min_points) {
+      ++result.discarded_pieces;
+      continue;
+    }
+    double geodesic_length = 0;
+    const std::vector<Vec3> centroids =
+        ordered_centroids(scan, grid, piece, deviation.deviation_mm, std::max(1.0, 2 * options.station_spacing_mm), geodesic_length);
+    if (geodesic_length < options.min_length_mm || centroids.size() < 4) {
+      ++result.discarded_pieces;
+      continue;
+    }
+    // Section size from the piece: its mean width above the threshold (area / length) plus the margins.
+    const double area = double(piece.size()) * grid.row_spacing_mm * grid.column_spacing_mm;
+    SectionSettings settings;
+    settings.threshold_mm = result.threshold_mm;
+    settings.half_width_mm = 0.75 * area / geodesic_length + options.section_margin_mm;
+    settings.half_thickness_mm = 0.5 * options.section_thickness_mm;
+    settings.bin_mm = bin_mm;
+    settings.footprint_margin_mm = options.footprint_margin_mm;
+    const Neighbourhood hood = neighbourhood_of(scan, grid, piece, settings.half_width_mm + spacing);
+
+    Feature feature;
+    feature.points = std::move(piece);
+    // First sections along the centroids' curve; the centerline is then fitted through the middles of
+    // the bases they found, and the sections measured again along it.
+    pathfit::Nurbs curve = pathfit::approximate(
+        centroids, control_count_for(geodesic_length, centroids.size(), options.centerline_control_spacing_mm));
+    std::vector<Vec3> bases;
+    for (const Station& station : measure_stations(scan, deviation, hood, curve, arc_length_table(curve),
+                                                   options.station_spacing_mm, settings, nullptr, 0))
+      if (station.valid && (bases.empty() || (station.point_scan - bases.back()).norm() > 1e-3)) bases.push_back(station.point_scan);
+    if (bases.size() < 4) {
+      ++result.discarded_pieces;
+      continue;
+    }
+    extend_to_piece_ends(scan, deviation, feature.points, bases);
+    double base_length = 0;
+    for (std::size_t k = 1; k < bases.size(); ++k) base_length += (bases[k] - bases[k - 1]).norm();
+    curve = pathfit::approximate(bases, control_count_for(base_length, bases.size(), options.centerline_control_spacing_mm));
+    // The final stations along the final centerline, marking the footprint.
+    feature.id = int(result.features.size()) + 1;
+    const ArcLengthTable table = arc_length_table(curve);
+    feature.length_mm = table.total_mm();
+    if (feature.length_mm < options.min_length_mm) {
+      ++result.discarded_pieces;
+      continue;
+    }
+    feature.stations = measure_stations(scan, deviation, hood, curve, table, options.station_spacing_mm, settings,
+                                        &result.footprint, feature.id);
+    for (std::uint32_t i : feature.points) result.footprint[i] = feature.id;
+    feature.centerline_scan = std::move(curve);
+    feature.intervals = interval_means(feature.stations, feature.length_mm, options.intervals);
+    double width_sum = 0, height_sum = 0;
+    std::size_t valid = 0;
+    for (const Station& station : feature.stations)
+      if (station.valid) {
+        width_sum += station.width_mm, height_sum += station.height_mm, ++valid;
+        feature.max_height_mm = std::max(feature.max_height_mm, station.height_mm);
+      }
+    feature.mean_width_mm = valid ? width_sum / double(valid) : 0;
+    feature.mean_height_mm = valid ? height_sum / double(valid) : 0;
+    result.features.push_back(std::move(feature));
+  }
+  return result;
+}
+
+}  // namespace deflash::seams

@@ -1,0 +1,196 @@
+// The seam inspection against generated laser-profile scans of a blade with two weld beads whose width and
+// height vary along the seam (synthetic::weld_scan), template scanned on another fixture.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "deflash/core/error.hpp"
+#include "deflash/seams/inspection.hpp"
+#include "seams_test_support.hpp"
+
+namespace deflash {
+namespace {
+
+using testing::as_profile_scan;
+using testing::pose;
+
+synthetic::WeldScanOptions template_options() {
+  synthetic::WeldScanOptions options;
+  options.beads = false;
+  options.seed = 7;
+  // Scanned on another fixture: turned and shifted a little.
+  options.T_part_to_scan = pose(0.6, -0.4, 0.8, {0.5, -0.4, 0.3});
+  return options;
+}
+
+synthetic::WeldScanOptions scan_options() {
+  synthetic::WeldScanOptions options;
+  options.seed = 11;
+  options.noise_sigma_mm = 0.02;
+  options.dropout_fraction = 0.01;
+  options.empty_profiles = {133, 134, 281};  // lost profiles
+  return options;
+}
+
+// One generated scan and its inspection, shared by the tests below (generation and inspection take a second).
+struct Inspected {
+  synthetic::WeldScan scan;
+  seams::Inspection inspection;
+};
+
+const Inspected& inspected() {
+  static const Inspected result = [] {
+    Inspected r;
+    const seams::InspectionOptions options;
+    const auto prepared = seams::prepare_inspection_template(as_profile_scan(synthetic::weld_scan(template_options())), options);
+    r.scan = synthetic::weld_scan(scan_options());
+    r.inspection = seams::inspect(prepared, as_profile_scan(r.scan), options);
+    return r;
+  }();
+  return result;
+}
+
+TEST(Seams, BothBeadsAreFoundWithTheirCenterlinesOnTheTrueOnes) {
+  const Inspected& r = inspected();
+  ASSERT_EQ(r.scan.beads.size(), 2u);
+  ASSERT_EQ(r.inspection.features.features.size(), 2u) << seams::seams_table(r.inspection);
+  EXPECT_TRUE(r.inspection.alignment.registered);
+  EXPECT_GT(r.inspection.alignment.fitness, 0.8);
+  for (const synthetic::BeadTruth& bead : r.scan.beads) {
+    double mean_distance = 0;
+    const seams::Feature* feature = testing::feature_on(r.inspection.features.features, bead, &mean_distance);
+    ASSERT_NE(feature, nullptr);
+    EXPECT_LT(mean_distance, 0.1) << "bead " << bead.id << ": centerline off the true one (mm)";
+    EXPECT_NEAR(feature->length_mm, bead.length_mm, 3.0) << "bead " << bead.id;
+  }
+}
+
+TEST(Seams, WidthsAndHeightsPerIntervalMatchTheTruth) {
+  const Inspected& r = inspected();
+  ASSERT_EQ(r.inspection.features.features.size(), 2u);
+  for (const synthetic::BeadTruth& bead : r.scan.beads) {
+    const seams::Feature* feature = testing::feature_on(r.inspection.features.features, bead);
+    ASSERT_NE(feature, nullptr);
+    ASSERT_EQ(feature->intervals.size(), 3u);
+    const seams::ArcLengthTable table = seams::arc_length_table(feature->centerline_scan);
+    for (std::size_t k = 0; k < feature->intervals.size(); ++k) {
+      const seams::Interval& interval = feature->intervals[k];
+      // The truth over the same stretch of seam: the interval's ends mapped onto the true centerline.
+      const double s0 = testing::truth_s_near(bead, feature->centerline_scan.evaluate(table.parameter_at(interval.s_from_mm)));
+      const double s1 = testing::truth_s_near(bead, feature->centerline_scan.evaluate(table.parameter_at(interval.s_to_mm)));
+      const testing::TruthMeans truth = testing::truth_means(bead, s0, s1);
+      EXPECT_GT(interval.stations, 10u);
+      EXPECT_NEAR(interval.width_mm, truth.width_mm, 0.1) << "bead " << bead.id << " interval " << k + 1;
+      EXPECT_NEAR(interval.height_mm, truth.height_mm, 0.02) << "bead " << bead.id << " interval " << k + 1;
+    }
+  }
+}
+
+TEST(Seams, TheTableMatchesTheGeneratorsIntervalTable) {
+  // The generator's own table: N equal intervals of the true centerline. The measured centerline starts and
+  // ends within a section's thickness of the scan's edge, so its intervals are the same stretches of seam.
+  const Inspected& r = inspected();
+  ASSERT_EQ(r.inspection.features.features.size(), 2u);
+  for (const synthetic::BeadTruth& bead : r.scan.beads) {
+    const seams::Feature* feature = testing::feature_on(r.inspection.features.features, bead);
+    ASSERT_NE(feature, nullptr);
+    const seams::ArcLengthTable table = seams::arc_length_table(feature->centerline_scan);
+    const bool reversed = testing::truth_s_near(bead, feature->centerline_scan.evaluate(table.parameter_at(0))) > 0.5 * bead.length_mm;
+    for (std::size_t k = 0; k < 3; ++k) {
+      const synthetic::IntervalTruth& truth = bead.intervals[reversed ? 2 - k : k];
+      EXPECT_NEAR(feature->intervals[k].width_mm, truth.width_mm, 0.1) << "bead " << bead.id << " interval " << k + 1;
+      EXPECT_NEAR(feature->intervals[k].height_mm, truth.height_mm, 0.02) << "bead " << bead.id << " interval " << k + 1;
+    }
+  }
+}
+
+TEST(Seams, ThePartSplitsIntoThreeRegionsWhoseSurfacesFitWithinAHundredthOfAMillimetreOfNoise) {
+  const Inspected& r = inspected();
+  ASSERT_EQ(r.inspection.regions.regions.size(), 3u);
+  std::size_t points = 0;
+  for (const seams::Region& region : r.inspection.regions.regions) {
+    EXPECT_LT(region.rmsd_mm, 0.05) << "region " << region.id;
+    points += region.points.size();
+    // The surface follows the true part, not only the points: at every 50th point of the region.
+    double worst = 0;
+    for (std::size_t k = 0; k < region.points.size(); k += 50) {
+      const Point3f& p = r.inspection.scan.cloud.points[region.points[k]];
+      const Eigen::Vector2d uv = region.parameters_of(geometry::to_eigen(p));
+      const Eigen::Vector3d s = region.surface.evaluate(uv.x(), uv.y());
+      const double z_true = synthetic::true_surface_z(scan_options(), s.x(), s.y());
+      worst = std::max(worst, std::abs(s.z() - z_true));
+    }
+    EXPECT_LT(worst, 0.05) << "region " << region.id << ": surface off the true part (mm)";
+  }
+  // The features' footprints are all that is left out.
+  EXPECT_GT(points, r.inspection.scan.cloud.size() * 3 / 4);
+}
+
+TEST(Seams, PolishingPassesTakeEachBeadDownInLayersToTheTrueSurface) {
+  const Inspected& r = inspected();
+  const seams::PolishingOptions defaults;
+  for (const seams::Feature& feature : r.inspection.features.features) {
+    std::vector<const seams::PolishingPass*> passes;
+    for (const seams::PolishingPass& pass : r.inspection.passes)
+      if (pass.feature_id == feature.id) passes.push_back(&pass);
+    const int expected = int(std::ceil(feature.max_height_mm / defaults.max_depth_per_pass_mm));
+    ASSERT_EQ(int(passes.size()), expected) << "feature " << feature.id;
+    for (std::size_t k = 1; k < passes.size(); ++k) EXPECT_LT(passes[k]->tool_height_mm, passes[k - 1]->tool_height_mm);
+    const seams::PolishingPass& last = *passes.back();
+    EXPECT_DOUBLE_EQ(last.tool_height_mm, 0);
+    EXPECT_EQ(last.contact_force_n, defaults.finish_contact_force_n);
+    for (const robot::Pose& pose : last.waypoints_scan) {
+      const Eigen::Vector3d& p = pose.position_mm;
+      const double z_true = synthetic::true_surface_z(scan_options(), p.x(), p.y());
+      // Beyond the scan (the run-out) and near its edges the surfaces are extrapolated: checked inside.
+      if (std::isnan(z_true) || p.y() < 3 || p.y() > 37) continue;
+      EXPECT_NEAR(p.z(), z_true, 0.05) << "feature " << feature.id;
+      // The tool axis into the part along the true surface normal (from the true surface's slope).
+      const double h = 0.01;
+      const Eigen::Vector3d n_true =
+          Eigen::Vector3d(-(synthetic::true_surface_z(scan_options(), p.x() + h, p.y()) - synthetic::true_surface_z(scan_options(), p.x() - h, p.y())) / (2 * h),
+                          -(synthetic::true_surface_z(scan_options(), p.x(), p.y() + h) - synthetic::true_surface_z(scan_options(), p.x(), p.y() - h)) / (2 * h), 1)
+              .normalized();
+      if (!n_true.allFinite()) continue;
+      const Eigen::Vector3d z_tool = pose.orientation.toRotationMatrix().col(2);
+      EXPECT_GT(z_tool.dot(-n_true), std::cos(1.0 * 3.14159265 / 180)) << "feature " << feature.id;
+    }
+  }
+}
+
+TEST(Seams, ATemplateOfAnotherPartIsRefusedWithTheReason) {
+  synthetic::WeldScanOptions other = template_options();
+  other.part = synthetic::WeldPart::other_part;
+  const seams::InspectionOptions options;
+  const auto prepared = seams::prepare_inspection_template(as_profile_scan(synthetic::weld_scan(other)), options);
+  try {
+    (void)seams::inspect(prepared, as_profile_scan(inspected().scan), options);
+    FAIL() << "a template of another part was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("template"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("another part"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Seams, ASmoothPartHasNoFeaturesAndOneSurface) {
+  synthetic::WeldScanOptions smooth = scan_options();
+  smooth.beads = false;
+  const seams::InspectionOptions options;
+  const auto prepared = seams::prepare_inspection_template(as_profile_scan(synthetic::weld_scan(template_options())), options);
+  const seams::Inspection inspection = seams::inspect(prepared, as_profile_scan(synthetic::weld_scan(smooth)), options);
+  EXPECT_TRUE(inspection.features.features.empty());
+  ASSERT_EQ(inspection.regions.regions.size(), 1u);
+  EXPECT_LT(inspection.regions.regions[0].rmsd_mm, 0.05);
+  EXPECT_TRUE(inspection.passes.empty());
+}
+
+TEST(Seams, AnUnorganizedScanIsRefused) {
+  profile::ProfileScan scan = as_profile_scan(inspected().scan);
+  scan.cloud.grid = {};
+  const seams::InspectionOptions options;
+  const auto prepared = seams::prepare_inspection_template(as_profile_scan(synthetic::weld_scan(template_options())), options);
+  EXPECT_THROW((void)seams::inspect(prepared, scan, options), Error);
+}
+
+}  // namespace
+}  // namespace deflash
