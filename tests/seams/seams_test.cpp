@@ -194,3 +194,64 @@ TEST(Seams, AnUnorganizedScanIsRefused) {
 
 }  // namespace
 }  // namespace deflash
+
+namespace deflash {
+namespace {
+
+// The same measurement on other scanners' grids and noise: nothing in the method is tied to the pitch
+// or the noise of the scan above.
+struct GridCase {
+  std::uint32_t points_per_profile, profiles;
+  double noise_sigma_mm;
+  std::uint64_t seed;
+};
+
+class SeamsOnOtherGrids : public ::testing::TestWithParam<GridCase> {};
+
+TEST_P(SeamsOnOtherGrids, WidthsAndHeightsPerIntervalMatchTheTruth) {
+  const GridCase c = GetParam();
+  synthetic::WeldScanOptions template_options;
+  template_options.beads = false;
+  template_options.seed = c.seed + 100;
+  template_options.points_per_profile = c.points_per_profile;
+  template_options.profiles = c.profiles;
+  template_options.x_pitch_mm = 60.0 / c.points_per_profile;  // the same 60 x 40 mm area
+  template_options.y_pitch_mm = 40.0 / c.profiles;
+  template_options.T_part_to_scan = pose(-0.5, 0.7, 0.4, {-0.3, 0.6, -0.2});
+  synthetic::WeldScanOptions options = template_options;
+  options.beads = true;
+  options.seed = c.seed;
+  options.noise_sigma_mm = c.noise_sigma_mm;
+  options.T_part_to_scan = Eigen::Matrix4d::Identity();
+  const seams::InspectionOptions inspection_options;
+  const auto prepared = seams::prepare_inspection_template(as_profile_scan(synthetic::weld_scan(template_options)),
+                                                           inspection_options);
+  const synthetic::WeldScan scan = synthetic::weld_scan(options);
+  const seams::Inspection inspection = seams::inspect(prepared, as_profile_scan(scan), inspection_options);
+  ASSERT_EQ(inspection.features.features.size(), 2u) << seams::seams_table(inspection);
+  for (const synthetic::BeadTruth& bead : scan.beads) {
+    const seams::Feature* feature = testing::feature_on(inspection.features.features, bead);
+    ASSERT_NE(feature, nullptr);
+    const seams::ArcLengthTable table = seams::arc_length_table(feature->centerline_scan);
+    for (std::size_t k = 0; k < feature->intervals.size(); ++k) {
+      const seams::Interval& interval = feature->intervals[k];
+      const double s0 = testing::truth_s_near(bead, feature->centerline_scan.evaluate(table.parameter_at(interval.s_from_mm)));
+      const double s1 = testing::truth_s_near(bead, feature->centerline_scan.evaluate(table.parameter_at(interval.s_to_mm)));
+      const testing::TruthMeans truth = testing::truth_means(bead, s0, s1);
+      EXPECT_NEAR(interval.width_mm, truth.width_mm, 0.1) << "bead " << bead.id << " interval " << k + 1;
+      EXPECT_NEAR(interval.height_mm, truth.height_mm, 0.02) << "bead " << bead.id << " interval " << k + 1;
+    }
+  }
+  ASSERT_EQ(inspection.regions.regions.size(), 3u);
+  for (const seams::Region& region : inspection.regions.regions) EXPECT_LT(region.rmsd_mm, 0.05);
+}
+
+INSTANTIATE_TEST_SUITE_P(Grids, SeamsOnOtherGrids,
+                         ::testing::Values(GridCase{600, 200, 0.02, 31},    // 0.1 x 0.2 mm pitch
+                                           GridCase{1500, 500, 0.03, 32}),  // 0.04 x 0.08 mm, noisier
+                         [](const auto& test) {
+                           return std::to_string(test.param.points_per_profile) + "x" + std::to_string(test.param.profiles);
+                         });
+
+}  // namespace
+}  // namespace deflash

@@ -128,6 +128,14 @@ int seams_command(SeamsCommand& command) {
     return 2;
   }
   const std::filesystem::path report_file = command.out_dir / "seams.json";
+  // Outputs of an earlier run must not survive beside this one's (a program for a pass no longer planned).
+  std::vector<std::filesystem::path> stale;
+  for (const auto& entry : std::filesystem::directory_iterator(command.out_dir, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name == "deviation.png" || name == "seams.igs" || (name.rfind("polish_seam", 0) == 0 && entry.path().extension() == ".mod"))
+      stale.push_back(entry.path());
+  }
+  for (const auto& path : stale) std::filesystem::remove(path, ec);
   try {
     const auto start = Clock::now();
     const deflash::profile::ProfileScan template_scan = deflash::profile::read_profile_scan(command.template_file);

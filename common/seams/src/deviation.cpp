@@ -37,29 +37,39 @@ struct ColumnIndex {
   std::vector<std::uint32_t> first;   // per column, into `points`; one more entry at the end
   std::vector<std::uint32_t> points;  // template point indices, column by column
 
-  ColumnIndex(const std::vector<Point3f>& cloud, double cell) : cell_mm(cell) {
-    float min_x = cloud[0].x, min_y = cloud[0].y, max_x = min_x, max_y = min_y;
+  ColumnIndex(const std::vector<Point3f>& cloud, double cell) {
+    double min_x = cloud[0].x, min_y = cloud[0].y, max_x = min_x, max_y = min_y;
     for (const Point3f& p : cloud)
-      min_x = std::min(min_x, p.x), max_x = std::max(max_x, p.x), min_y = std::min(min_y, p.y), max_y = std::max(max_y, p.y);
+      min_x = std::min(min_x, double(p.x)), max_x = std::max(max_x, double(p.x)), min_y = std::min(min_y, double(p.y)),
+      max_y = std::max(max_y, double(p.y));
     x0 = min_x, y0 = min_y;
-    columns_x = std::int64_t((max_x - min_x) / cell) + 1;
-    columns_y = std::int64_t((max_y - min_y) / cell) + 1;
+    // About as many columns as points at most (a sparse or far-flung template gets wider columns).
+    const double area = std::max(max_x - min_x, cell) * std::max(max_y - min_y, cell);
+    cell_mm = std::max(cell, std::sqrt(area / double(cloud.size())));
+    columns_x = std::int64_t((max_x - min_x) / cell_mm) + 1;
+    columns_y = std::int64_t((max_y - min_y) / cell_mm) + 1;
     first.assign(std::size_t(columns_x * columns_y) + 1, 0);
-    std::vector<std::uint32_t> column_of(cloud.size());
+    std::vector<std::size_t> column_of(cloud.size());
     for (std::size_t i = 0; i < cloud.size(); ++i) {
-      column_of[i] = std::uint32_t(std::int64_t((cloud[i].y - y0) / cell) * columns_x + std::int64_t((cloud[i].x - x0) / cell));
+      column_of[i] = column(cloud[i].x, cloud[i].y);
       ++first[column_of[i] + 1];
     }
     for (std::size_t c = 1; c < first.size(); ++c) first[c] += first[c - 1];
     points.resize(cloud.size());
-    std::vector<std::uint32_t> next(first.begin(), first.end() - 1);
+    std::vector<std::uint32_t> next(first.begin(), first.end() - 1);  // uint32: KdTree limits the points to 2^32 - 1
     for (std::size_t i = 0; i < cloud.size(); ++i) points[next[column_of[i]]++] = std::uint32_t(i);
+  }
+
+  std::size_t column(double x, double y) const {
+    const std::int64_t cx = std::clamp<std::int64_t>(std::int64_t((x - x0) / cell_mm), 0, columns_x - 1);
+    const std::int64_t cy = std::clamp<std::int64_t>(std::int64_t((y - y0) / cell_mm), 0, columns_y - 1);
+    return std::size_t(cy * columns_x + cx);
   }
 
   // The nearest template point, exact: a candidate within cell_mm of q is nearer than anything outside
   // the 3 x 3 columns; otherwise the KD-tree decides.
   geometry::Neighbour nearest(const Point3f& q, const geometry::KdTree& tree) const {
-    const auto cx = std::int64_t(std::floor((q.x - x0) / cell_mm)), cy = std::int64_t(std::floor((q.y - y0) / cell_mm));
+    const auto cx = std::int64_t(std::floor((double(q.x) - x0) / cell_mm)), cy = std::int64_t(std::floor((double(q.y) - y0) / cell_mm));
     geometry::Neighbour best{0, std::numeric_limits<float>::infinity()};
     const std::vector<Point3f>& cloud = tree.points();
     for (std::int64_t y = std::max<std::int64_t>(0, cy - 1); y <= std::min(columns_y - 1, cy + 1); ++y)
@@ -86,7 +96,7 @@ PreparedTemplate prepare_template(const std::vector<Point3f>& template_points, c
   const std::vector<Point3f>& points = tree->points();
   auto centroids = std::make_shared<std::vector<Point3f>>(points.size());
   auto normals = std::make_shared<std::vector<Point3f>>(points.size());
-  std::vector<double> spacing(points.size());
+  std::vector<double> spacing(points.size()), coarse_spacing(points.size());
   const std::size_t k = std::min(options.neighbours, points.size());
   geometry::parallel_for(points.size(), [&](std::size_t begin, std::size_t end) {
     std::vector<geometry::Neighbour> found(k);
@@ -100,10 +110,13 @@ PreparedTemplate prepare_template(const std::vector<Point3f>& template_points, c
       (*centroids)[i] = to_point(plane.point);
       (*normals)[i] = to_point(normal);
       spacing[i] = n > 1 ? std::sqrt(double(found[1].squared_distance_mm2)) : 0;
+      // The 4th neighbour's distance: about the coarser of the two pitches of a profile grid.
+      coarse_spacing[i] = std::sqrt(double(found[std::min<std::size_t>(4, n - 1)].squared_distance_mm2));
     }
   });
   PreparedTemplate prepared;
   prepared.spacing_mm = median_of(std::move(spacing));
+  prepared.coarse_spacing_mm = median_of(std::move(coarse_spacing));
   require(prepared.spacing_mm > 0, "template: its points coincide (median spacing 0 mm)");
   // Columns of two spacings: a handful of candidates each, and most queries end inside them.
   prepared.columns = std::make_shared<ColumnIndex>(points, 2 * prepared.spacing_mm);
@@ -114,15 +127,27 @@ PreparedTemplate prepare_template(const std::vector<Point3f>& template_points, c
   return prepared;
 }
 
-Alignment align_to_template(const PreparedTemplate& prepared, const std::vector<Point3f>& scan_points_scan,
-                            const AlignmentOptions& options) {
-  Alignment alignment;
-  if (!options.enabled) return alignment;
+void validate(const AlignmentOptions& options) {
   require(!options.level_distances_mm.empty(), "alignment: needs at least one ICP level distance (mm)");
   for (double d : options.level_distances_mm)
     require(std::isfinite(d) && d > 0, "alignment: ICP level distances must be > 0 mm, got " + format("%g", d));
   require(options.sample_points >= 100, "alignment: needs at least 100 sample points");
+  require(options.max_iterations >= 1, "alignment: max_iterations must be >= 1");
   require(options.min_fitness > 0 && options.min_fitness <= 1, "alignment: min_fitness must be in (0, 1]");
+}
+
+void validate(const DeviationOptions& options) {
+  require(std::isfinite(options.max_lateral_spacings) && options.max_lateral_spacings > 0,
+          "deviation: max_lateral_spacings must be > 0");
+  require(options.min_covered_fraction >= 0 && options.min_covered_fraction <= 1,
+          "deviation: min_covered_fraction must be in [0, 1]");
+}
+
+Alignment align_to_template(const PreparedTemplate& prepared, const std::vector<Point3f>& scan_points_scan,
+                            const AlignmentOptions& options) {
+  Alignment alignment;
+  if (!options.enabled) return alignment;
+  validate(options);
   require(scan_points_scan.size() >= 100, "alignment: the scan has only " + std::to_string(scan_points_scan.size()) +
                                               " points, ICP needs at least 100");
   // An even subset: every stride-th point of the (row-major) scan covers the whole part.
@@ -158,16 +183,14 @@ Alignment align_to_template(const PreparedTemplate& prepared, const std::vector<
 
 DeviationResult deviation_from_template(const PreparedTemplate& prepared, const std::vector<Point3f>& scan_points_scan,
                                         const Transform& T_scan_to_template, const DeviationOptions& options) {
-  require(options.max_lateral_spacings > 0, "deviation: max_lateral_spacings must be > 0");
-  require(options.min_covered_fraction >= 0 && options.min_covered_fraction <= 1,
-          "deviation: min_covered_fraction must be in [0, 1]");
+  validate(options);
   require(!scan_points_scan.empty(), "deviation: the scan is empty");
   const std::vector<Point3f>& centroids = *prepared.centroids;
   const std::vector<Point3f>& normals = *prepared.normals;
   const Eigen::Matrix3f R = T_scan_to_template.topLeftCorner<3, 3>().cast<float>();
   const Eigen::Vector3f t = T_scan_to_template.topRightCorner<3, 1>().cast<float>();
   const Eigen::Matrix3f R_template_to_scan = R.transpose();
-  const float max_lateral_mm = float(options.max_lateral_spacings * prepared.spacing_mm);
+  const float max_lateral_mm = float(options.max_lateral_spacings * prepared.coarse_spacing_mm);
   const float nan = std::numeric_limits<float>::quiet_NaN();
 
   DeviationResult result;
@@ -201,6 +224,18 @@ DeviationResult deviation_from_template(const PreparedTemplate& prepared, const 
   for (double& e : covered) e = std::abs(e - result.median_mm);
   result.noise_sigma_mm = 1.4826 * median_of(std::move(covered));
   return result;
+}
+
+DeviationResult moved_deviation(const DeviationResult& deviation, const std::vector<Point3f>& points_from,
+                                const std::vector<Point3f>& points_to) {
+  require(points_from.size() == deviation.deviation_mm.size() && points_to.size() == points_from.size(),
+          "deviation: " + std::to_string(deviation.deviation_mm.size()) + " deviations for " +
+              std::to_string(points_from.size()) + " and " + std::to_string(points_to.size()) + " points");
+  DeviationResult moved = deviation;
+  for (std::size_t i = 0; i < points_to.size(); ++i)
+    moved.deviation_mm[i] += (geometry::to_eigenf(points_to[i]) - geometry::to_eigenf(points_from[i])).dot(
+        geometry::to_eigenf(deviation.normals_scan[i]));
+  return moved;
 }
 
 }  // namespace deflash::seams

@@ -52,30 +52,44 @@ GridIndex index_grid(const PointCloud& scan) {
   grid.height = int(scan.grid.height);
   grid.point_at.assign(scan.grid.cell_count(), kMissing);
   for (std::size_t i = 0; i < scan.size(); ++i) grid.point_at[scan.grid.cell[i]] = std::int32_t(i);
+  // Spacing to the next present cell along a row and down a column (a few cells on, over dropouts and
+  // lost profiles), per cell stepped over.
+  auto at = [&](int row, int column) { return grid.point_at[std::size_t(row) * std::size_t(grid.width) + std::size_t(column)]; };
   std::vector<double> along, across;
   const int step = std::max(1, grid.height / 50);
-  for (int row = 0; row + 1 < grid.height; row += step)
-    for (int column = 0; column + 1 < grid.width; column += 7) {
-      const std::int32_t a = grid.point_at[std::size_t(row) * std::size_t(grid.width) + std::size_t(column)];
-      const std::int32_t b = grid.point_at[std::size_t(row) * std::size_t(grid.width) + std::size_t(column + 1)];
-      const std::int32_t c = grid.point_at[std::size_t(row + 1) * std::size_t(grid.width) + std::size_t(column)];
+  for (int row = 0; row < grid.height; row += step)
+    for (int column = 0; column < grid.width; column += 7) {
+      const std::int32_t a = at(row, column);
       if (a == kMissing) continue;
-      if (b != kMissing) along.push_back((to_eigen(scan.points[std::size_t(a)]) - to_eigen(scan.points[std::size_t(b)])).norm());
-      if (c != kMissing) across.push_back((to_eigen(scan.points[std::size_t(a)]) - to_eigen(scan.points[std::size_t(c)])).norm());
+      const Vec3 p = to_eigen(scan.points[std::size_t(a)]);
+      for (int k = 1; k <= 4 && column + k < grid.width; ++k)
+        if (const std::int32_t b = at(row, column + k); b != kMissing) {
+          along.push_back((to_eigen(scan.points[std::size_t(b)]) - p).norm() / k);
+          break;
+        }
+      for (int k = 1; k <= 4 && row + k < grid.height; ++k)
+        if (const std::int32_t c = at(row + k, column); c != kMissing) {
+          across.push_back((to_eigen(scan.points[std::size_t(c)]) - p).norm() / k);
+          break;
+        }
     }
+  require(!along.empty() && !across.empty(),
+          "features: cannot tell the scan's point spacing: it needs neighbouring points along its profiles and "
+          "between them (a grid of " + std::to_string(grid.width) + " x " + std::to_string(grid.height) + " cells)");
   grid.row_spacing_mm = median_of(std::move(along));
   grid.column_spacing_mm = median_of(std::move(across));
+  require(grid.row_spacing_mm > 0 && grid.column_spacing_mm > 0, "features: the scan's neighbouring points coincide");
   return grid;
 }
 
 // 8-connected (within kReach cells) pieces of the raised cells; each piece's points in cell order.
 std::vector<std::vector<std::uint32_t>> raised_pieces(const GridIndex& grid, const std::vector<float>& deviation_mm,
-                                                     double threshold_mm) {
+                                                     double level_mm) {
   const std::size_t cells = grid.point_at.size();
   std::vector<char> raised(cells, 0);
   for (std::size_t cell = 0; cell < cells; ++cell) {
     const std::int32_t i = grid.point_at[cell];
-    raised[cell] = i != kMissing && deviation_mm[std::size_t(i)] > threshold_mm;  // NaN: not raised
+    raised[cell] = i != kMissing && deviation_mm[std::size_t(i)] > level_mm;  // NaN: not raised
   }
   std::vector<std::vector<std::uint32_t>> pieces;
   std::vector<std::size_t> stack;
@@ -156,7 +170,14 @@ std::size_t control_count_for(double length_mm, std::size_t point_count, double 
 // end that comes first in the grid.
 std::vector<Vec3> ordered_centroids(const PointCloud& scan, const GridIndex& grid, const std::vector<std::uint32_t>& piece,
                                     const std::vector<float>& deviation_mm, double bin_mm, double& length_mm) {
-  const std::size_t a = farthest(geodesic_from(scan, grid, piece, 0));
+  // One end: the point farthest from the piece's centroid (an end of any seam that does not close on
+  // itself); the other: the point geodesically farthest from it.
+  Vec3 centroid = Vec3::Zero();
+  for (std::uint32_t i : piece) centroid += to_eigen(scan.points[i]);
+  centroid /= double(piece.size());
+  std::size_t a = 0;
+  for (std::size_t k = 1; k < piece.size(); ++k)
+    if ((to_eigen(scan.points[piece[k]]) - centroid).squaredNorm() > (to_eigen(scan.points[piece[a]]) - centroid).squaredNorm()) a = k;
   std::vector<double> from_a = geodesic_from(scan, grid, piece, a);
   const std::size_t b = farthest(from_a);
   length_mm = from_a[b];
@@ -181,10 +202,9 @@ std::vector<Vec3> ordered_centroids(const PointCloud& scan, const GridIndex& gri
   return centroids;
 }
 
-// The points around one feature, searchable: the piece's cells dilated on the grid by `reach_mm`.
+// The points around one feature: the piece's cells dilated on the grid by `reach_mm`.
 struct Neighbourhood {
   std::vector<std::uint32_t> points;   // scan indices
-  std::unique_ptr<geometry::KdTree> tree;
 };
 
 Neighbourhood neighbourhood_of(const PointCloud& scan, const GridIndex& grid, const std::vector<std::uint32_t>& piece,
@@ -194,8 +214,8 @@ Neighbourhood neighbourhood_of(const PointCloud& scan, const GridIndex& grid, co
     const int row = int(scan.grid.cell[i] / std::uint32_t(grid.width)), column = int(scan.grid.cell[i] % std::uint32_t(grid.width));
     row0 = std::min(row0, row), row1 = std::max(row1, row), column0 = std::min(column0, column), column1 = std::max(column1, column);
   }
-  const int reach_rows = int(std::ceil(reach_mm / std::max(grid.column_spacing_mm, 1e-6)));
-  const int reach_columns = int(std::ceil(reach_mm / std::max(grid.row_spacing_mm, 1e-6)));
+  const int reach_rows = std::min(grid.height, int(std::ceil(reach_mm / grid.column_spacing_mm)));
+  const int reach_columns = std::min(grid.width, int(std::ceil(reach_mm / grid.row_spacing_mm)));
   row0 = std::max(0, row0 - reach_rows), row1 = std::min(grid.height - 1, row1 + reach_rows);
   column0 = std::max(0, column0 - reach_columns), column1 = std::min(grid.width - 1, column1 + reach_columns);
   cv::Mat mask = cv::Mat::zeros(row1 - row0 + 1, column1 - column0 + 1, CV_8UC1);
@@ -206,16 +226,13 @@ Neighbourhood neighbourhood_of(const PointCloud& scan, const GridIndex& grid, co
   cv::Mat dilated;
   cv::dilate(mask, dilated, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * reach_columns + 1, 2 * reach_rows + 1)));
   Neighbourhood hood;
-  std::vector<Point3f> points;
   for (int r = 0; r < dilated.rows; ++r)
     for (int c = 0; c < dilated.cols; ++c) {
       if (!dilated.at<std::uint8_t>(r, c)) continue;
       const std::int32_t i = grid.point_at[std::size_t(r + row0) * std::size_t(grid.width) + std::size_t(c + column0)];
       if (i == kMissing) continue;
       hood.points.push_back(std::uint32_t(i));
-      points.push_back(scan.points[std::size_t(i)]);
     }
-  hood.tree = std::make_unique<geometry::KdTree>(std::move(points));
   return hood;
 }
 
@@ -225,6 +242,7 @@ struct SectionSettings {
   double half_thickness_mm = 0;
   double bin_mm = 0;
   double footprint_margin_mm = 0;
+  double section_margin_mm = 0;  // of the half width, the surface beside the feature
 };
 
 // Lateral position (mm) where the flank between bins j and j + step crosses `level`, walking outward from
@@ -305,7 +323,7 @@ Station measure_section(const PointCloud& scan, const DeviationResult& deviation
   // Crest: the highest bin within the feature's part of the section (the margins are surface).
   std::size_t crest = bins;
   for (std::size_t j = 0; j < bins; ++j)
-    if (!std::isnan(mean[j]) && std::abs(position[j]) <= settings.half_width_mm - 0.5 * settings.footprint_margin_mm &&
+    if (!std::isnan(mean[j]) && std::abs(position[j]) <= settings.half_width_mm - settings.section_margin_mm &&
         (crest == bins || mean[j] > mean[crest]))
       crest = j;
   if (crest == bins || mean[crest] <= settings.threshold_mm) return station;
@@ -353,7 +371,9 @@ Station measure_section(const PointCloud& scan, const DeviationResult& deviation
   if (height <= settings.threshold_mm) return station;
   const double left = base_position(mean, position, crest, -1, baseline, height);
   const double right = base_position(mean, position, crest, +1, baseline, height);
-  if (std::isnan(left) || std::isnan(right) || right <= left) return station;
+  if (std::isnan(left) || std::isnan(right) || left < -settings.half_width_mm || right > settings.half_width_mm ||
+      !(left < position[crest] && position[crest] < right))
+    return station;
   station.width_mm = right - left;
   station.height_mm = height;
   station.offset_mm = 0.5 * (left + right);
@@ -381,25 +401,37 @@ std::vector<Station> measure_stations(const PointCloud& scan, const DeviationRes
   const double length = table.total_mm();
   const auto count = std::size_t(std::max(1.0, std::floor(length / spacing_mm)));
   const double step = length / double(count);
-  // The section planes: the tangent made perpendicular to the template's normal at the nearest point.
+  // The section planes: the tangent made perpendicular to the template's normal there (the mean normal of
+  // the points nearest to the section's centre).
   std::vector<SectionFrame> frames(count);
   std::vector<Point3f> centres(count);
+  std::vector<Vec3> tangents(count);
+  for (std::size_t k = 0; k < count; ++k) {
+    frames[k].s_mm = (double(k) + 0.5) * step;
+    const std::vector<Vec3> d = curve.derivatives(table.parameter_at(frames[k].s_mm), 1);
+    frames[k].centre = d[0];
+    centres[k] = geometry::to_point(d[0]);
+    tangents[k] = d[1];
+  }
+  const geometry::KdTree centre_tree(centres);
+  std::vector<Vec3> normal_sum(count, Vec3::Zero());
+  for (std::uint32_t i : hood.points) {
+    const geometry::Neighbour nearest = centre_tree.nearest(scan.points[i]);
+    if (nearest.squared_distance_mm2 < float(settings.half_thickness_mm * settings.half_thickness_mm) + 4.0f)
+      normal_sum[nearest.index] += to_eigen(deviation.normals_scan[i]);
+  }
   for (std::size_t k = 0; k < count; ++k) {
     SectionFrame& f = frames[k];
-    f.s_mm = (double(k) + 0.5) * step;
-    const std::vector<Vec3> d = curve.derivatives(table.parameter_at(f.s_mm), 1);
-    f.centre = d[0];
-    centres[k] = geometry::to_point(d[0]);
-    f.normal = to_eigen(deviation.normals_scan[hood.points[hood.tree->nearest(centres[k]).index]]).normalized();
-    const Vec3 t = d[1] - d[1].dot(f.normal) * f.normal;
-    f.valid = t.norm() > 1e-9 * d[1].norm() && d[1].norm() > 0;
+    if (normal_sum[k].norm() == 0) continue;  // no point near it: invalid
+    f.normal = normal_sum[k].normalized();
+    const Vec3 t = tangents[k] - tangents[k].dot(f.normal) * f.normal;
+    f.valid = tangents[k].norm() > 0 && t.norm() > 1e-9 * tangents[k].norm();
     if (!f.valid) continue;
     f.tangent = t.normalized();
     f.across = f.normal.cross(f.tangent);
   }
   // Each point into the slabs it lies in: those of the stations around its nearest section centre (slabs
   // overlap when they are thicker than the spacing).
-  const geometry::KdTree centre_tree(centres);
   const auto around = std::ptrdiff_t(std::ceil(settings.half_thickness_mm / step)) + 1;
   std::vector<std::vector<SlabPoint>> slabs(count);
   for (std::uint32_t i : hood.points) {
@@ -410,7 +442,9 @@ std::vector<Station> measure_stations(const PointCloud& scan, const DeviationRes
          j <= std::min<std::ptrdiff_t>(std::ptrdiff_t(count) - 1, nearest + around); ++j) {
       const SectionFrame& f = frames[std::size_t(j)];
       if (!f.valid) continue;
-      const Vec3 v = q - f.centre;
+      // Across from the point's foot on the template surface: a raised point's own position leans with the
+      // normal where the surface curves across the feature.
+      const Vec3 v = q - double(deviation.deviation_mm[i]) * to_eigen(deviation.normals_scan[i]) - f.centre;
       if (std::abs(v.dot(f.tangent)) > settings.half_thickness_mm) continue;
       const double across = v.dot(f.across);
       if (std::abs(across) < settings.half_width_mm) slabs[std::size_t(j)].push_back({i, across});
@@ -491,7 +525,8 @@ void validate(const FeatureOptions& o) {
   positive(o.station_spacing_mm, "station_spacing_mm", "mm");
   positive(o.section_thickness_mm, "section_thickness_mm", "mm");
   positive(o.section_margin_mm, "section_margin_mm", "mm");
-  require(std::isfinite(o.bin_mm) && o.bin_mm >= 0, "features: bin_mm must be >= 0 mm (0: auto), got " + format("%g", o.bin_mm));
+  require(std::isfinite(o.bin_mm) && (o.bin_mm == 0 || o.bin_mm >= 0.005),
+          "features: bin_mm must be 0 (auto) or >= 0.005 mm, got " + format("%g", o.bin_mm));
   positive(o.centerline_control_spacing_mm, "centerline_control_spacing_mm", "mm");
   require(std::isfinite(o.footprint_margin_mm) && o.footprint_margin_mm >= 0,
           "features: footprint_margin_mm must be >= 0 mm, got " + format("%g", o.footprint_margin_mm));
@@ -518,12 +553,16 @@ ArcLengthTable arc_length_table(const pathfit::Nurbs& curve, int samples_per_spa
   return table;
 }
 
-FeatureResult extract_features(const PointCloud& scan, const DeviationResult& deviation, const FeatureOptions& options) {
+FeatureResult extract_features(const DeviatedScan& grouped, const DeviatedScan& measured, const FeatureOptions& options) {
   validate(options);
+  const PointCloud& scan = grouped.scan;
+  const DeviationResult& deviation = grouped.deviation;
   require(scan.organized(), "features: the scan must be a profile grid (an organized cloud)");
-  require(deviation.deviation_mm.size() == scan.size() && deviation.normals_scan.size() == scan.size(),
-          "features: " + std::to_string(scan.size()) + " scan points but " + std::to_string(deviation.deviation_mm.size()) +
-              " deviations");
+  for (const DeviatedScan* input : {&grouped, &measured})
+    require(input->deviation.deviation_mm.size() == scan.size() && input->deviation.normals_scan.size() == scan.size() &&
+                input->scan.size() == scan.size(),
+            "features: " + std::to_string(scan.size()) + " scan points but " + std::to_string(input->scan.size()) +
+                " measured points and " + std::to_string(input->deviation.deviation_mm.size()) + " deviations");
   const GridIndex grid = index_grid(scan);
   FeatureResult result;
   result.threshold_mm =
@@ -532,18 +571,30 @@ FeatureResult extract_features(const PointCloud& scan, const DeviationResult& de
   for (std::size_t i = 0; i < scan.size(); ++i)
     if (std::isnan(deviation.deviation_mm[i])) result.footprint[i] = -1;
   const double spacing = std::max(grid.row_spacing_mm, grid.column_spacing_mm);
-  const double bin_mm = options.bin_mm > 0 ? options.bin_mm : std::max(2 * std::min(grid.row_spacing_mm, grid.column_spacing_mm), 0.02);
+  // Bins about as wide as the coarser pitch, so that a section across the profiles has points in each.
+  const double bin_mm = options.bin_mm > 0 ? options.bin_mm
+                                           : std::max(2 * std::min(grid.row_spacing_mm, grid.column_spacing_mm),
+                                                      std::max(grid.row_spacing_mm, grid.column_spacing_mm));
 
-  for (std::vector<std::uint32_t>& piece : raised_pieces(grid, deviation.deviation_mm, result.threshold_mm)) {
+  // Raised means above the surface around it: the threshold counts from the median deviation (what is left
+  // of the registration's offset), as the sections count heights from the surface beside each feature.
+  std::vector<std::vector<std::uint32_t>> pieces = raised_pieces(grid, deviation.deviation_mm, deviation.median_mm + result.threshold_mm);
+  // A piece that does not become a feature (too small, too short, no section found its base) is not surface
+  // either: it is left out of the region surfaces.
+  auto discard = [&](const std::vector<std::uint32_t>& piece) {
+    ++result.discarded_pieces;
+    for (std::uint32_t i : piece) result.footprint[i] = -1;
+  };
+  for (std::vector<std::uint32_t>& piece : pieces) {
     if (piece.size() < options.min_points) {
-      ++result.discarded_pieces;
+      discard(piece);
       continue;
     }
     double geodesic_length = 0;
     const std::vector<Vec3> centroids =
         ordered_centroids(scan, grid, piece, deviation.deviation_mm, std::max(1.0, 2 * options.station_spacing_mm), geodesic_length);
     if (geodesic_length < options.min_length_mm || centroids.size() < 4) {
-      ++result.discarded_pieces;
+      discard(piece);
       continue;
     }
     // Section size from the piece: its mean width above the threshold (area / length) plus the margins.
@@ -554,6 +605,7 @@ FeatureResult extract_features(const PointCloud& scan, const DeviationResult& de
     settings.half_thickness_mm = 0.5 * options.section_thickness_mm;
     settings.bin_mm = bin_mm;
     settings.footprint_margin_mm = options.footprint_margin_mm;
+    settings.section_margin_mm = options.section_margin_mm;
     const Neighbourhood hood = neighbourhood_of(scan, grid, piece, settings.half_width_mm + spacing);
 
     Feature feature;
@@ -563,11 +615,11 @@ FeatureResult extract_features(const PointCloud& scan, const DeviationResult& de
     pathfit::Nurbs curve = pathfit::approximate(
         centroids, control_count_for(geodesic_length, centroids.size(), options.centerline_control_spacing_mm));
     std::vector<Vec3> bases;
-    for (const Station& station : measure_stations(scan, deviation, hood, curve, arc_length_table(curve),
+    for (const Station& station : measure_stations(measured.scan, measured.deviation, hood, curve, arc_length_table(curve),
                                                    options.station_spacing_mm, settings, nullptr, 0))
       if (station.valid && (bases.empty() || (station.point_scan - bases.back()).norm() > 1e-3)) bases.push_back(station.point_scan);
     if (bases.size() < 4) {
-      ++result.discarded_pieces;
+      discard(feature.points);
       continue;
     }
     extend_to_piece_ends(scan, deviation, feature.points, bases);
@@ -579,11 +631,15 @@ FeatureResult extract_features(const PointCloud& scan, const DeviationResult& de
     const ArcLengthTable table = arc_length_table(curve);
     feature.length_mm = table.total_mm();
     if (feature.length_mm < options.min_length_mm) {
-      ++result.discarded_pieces;
+      discard(feature.points);
       continue;
     }
-    feature.stations = measure_stations(scan, deviation, hood, curve, table, options.station_spacing_mm, settings,
+    feature.stations = measure_stations(measured.scan, measured.deviation, hood, curve, table, options.station_spacing_mm, settings,
                                         &result.footprint, feature.id);
+    if (std::none_of(feature.stations.begin(), feature.stations.end(), [](const Station& st) { return st.valid; })) {
+      discard(feature.points);  // its sections marked nothing: only valid ones mark the footprint
+      continue;
+    }
     for (std::uint32_t i : feature.points) result.footprint[i] = feature.id;
     feature.centerline_scan = std::move(curve);
     feature.intervals = interval_means(feature.stations, feature.length_mm, options.intervals);
@@ -594,8 +650,8 @@ FeatureResult extract_features(const PointCloud& scan, const DeviationResult& de
         width_sum += station.width_mm, height_sum += station.height_mm, ++valid;
         feature.max_height_mm = std::max(feature.max_height_mm, station.height_mm);
       }
-    feature.mean_width_mm = valid ? width_sum / double(valid) : 0;
-    feature.mean_height_mm = valid ? height_sum / double(valid) : 0;
+    feature.mean_width_mm = width_sum / double(valid);
+    feature.mean_height_mm = height_sum / double(valid);
     result.features.push_back(std::move(feature));
   }
   return result;

@@ -51,6 +51,8 @@ std::string fixed(double value, int decimals) {
 
 void validate(const InspectionOptions& options) {
   profile::validate(options.filter);
+  if (options.alignment.enabled) validate(options.alignment);
+  validate(options.deviation);
   validate(options.features);
   validate(options.regions);
   validate(options.polishing);
@@ -90,10 +92,13 @@ Inspection inspect(const InspectionTemplate& prepared_template, const profile::P
   step = Clock::now();
   inspection.deviation =
       deviation_from_template(prepared_template.prepared, points, inspection.alignment.T_scan_to_template, options.deviation);
+  if (options.filter_enabled) inspection.unfiltered_deviation = moved_deviation(inspection.deviation, points, scan.cloud.points);
   inspection.timings.deviation_ms = ms_since(step);
 
   step = Clock::now();
-  inspection.features = extract_features(inspection.scan.cloud, inspection.deviation, options.features);
+  const DeviatedScan grouped{inspection.scan.cloud, inspection.deviation};
+  inspection.features = extract_features(
+      grouped, options.filter_enabled ? DeviatedScan{scan.cloud, inspection.unfiltered_deviation} : grouped, options.features);
   inspection.timings.features_ms = ms_since(step);
 
   step = Clock::now();

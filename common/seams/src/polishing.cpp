@@ -42,7 +42,7 @@ std::vector<PolishingPass> plan_polishing(const std::vector<Feature>& features, 
   validate(options);
   std::vector<PolishingPass> passes;
   for (const Feature& feature : features) {
-    require(!regions.empty(), "polishing: no fitted surface to run the passes of feature " + std::to_string(feature.id) + " on");
+    if (regions.empty() || !(feature.max_height_mm > 0)) continue;  // nothing to run on, nothing measured
     const ArcLengthTable table = arc_length_table(feature.centerline_scan);
     const double length = table.total_mm();
     // Along the centerline and beyond its ends by the run-out (straight on along the end tangents).
@@ -50,7 +50,8 @@ std::vector<PolishingPass> plan_polishing(const std::vector<Feature>& features, 
     const auto steps = std::size_t(std::max(1.0, std::round((end - start) / options.waypoint_spacing_mm)));
     std::vector<SurfacePoint> path;
     path.reserve(steps + 1);
-    for (std::size_t k = 0; k <= steps; ++k) {
+    bool on_surface = true;
+    for (std::size_t k = 0; k <= steps && on_surface; ++k) {
       const double s = start + (end - start) * double(k) / double(steps);
       const double s_on = std::clamp(s, 0.0, length);
       const std::vector<Vec3> d = feature.centerline_scan.derivatives(table.parameter_at(s_on), 1);
@@ -62,11 +63,11 @@ std::vector<PolishingPass> plan_polishing(const std::vector<Feature>& features, 
       for (const Station& station : feature.stations)
         if (station.valid && std::abs(station.s_mm - s_on) < nearest) nearest = std::abs(station.s_mm - s_on), up = station.normal_scan;
       SurfacePoint p;
-      require(closest_surface_point(regions, on_curve, up, p.point, p.normal) >= 0,
-              "polishing: no fitted surface under feature " + std::to_string(feature.id));
+      on_surface = closest_surface_point(regions, on_curve, up, p.point, p.normal) >= 0;
       p.tangent = (tangent - tangent.dot(p.normal) * p.normal).normalized();
       path.push_back(p);
     }
+    if (!on_surface) continue;
     const int count = std::max(1, int(std::ceil(feature.max_height_mm / options.max_depth_per_pass_mm - 1e-9)));
     for (int k = 1; k <= count; ++k) {
       PolishingPass pass;

@@ -123,10 +123,16 @@ RegionResult fit_regions(const PointCloud& scan, const std::vector<int>& footpri
     }
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(covariance);
     region.origin_scan = mean;
-    region.u_axis_scan = solver.eigenvectors().col(2);
-    region.v_axis_scan = solver.eigenvectors().col(1);
-    // Right-handed with the normal towards the scanner (+z), so the surface's normal S_u x S_v faces it.
-    if (region.u_axis_scan.cross(region.v_axis_scan).z() < 0) region.v_axis_scan = -region.v_axis_scan;
+    // The plane's normal: the points' least principal direction, unless a long, narrow region curved across
+    // makes that lie in the surface; the scanner's view (+z) then, the direction a profile grid is a height
+    // field along. The normal faces the scanner, and S_u x S_v with it.
+    Vec3 normal = solver.eigenvectors().col(0);
+    if (std::abs(normal.z()) < 0.5) normal = Vec3::UnitZ();
+    if (normal.z() < 0) normal = -normal;
+    Vec3 u_axis = solver.eigenvectors().col(2) - solver.eigenvectors().col(2).dot(normal) * normal;
+    if (u_axis.norm() < 1e-6) u_axis = solver.eigenvectors().col(1) - solver.eigenvectors().col(1).dot(normal) * normal;
+    region.u_axis_scan = u_axis.normalized();
+    region.v_axis_scan = normal.cross(region.u_axis_scan);
     double u0 = std::numeric_limits<double>::infinity(), u1 = -u0, v0 = u0, v1 = -u0;
     for (std::uint32_t i : piece) {
       const Vec3 d = to_eigen(scan.points[i]) - mean;

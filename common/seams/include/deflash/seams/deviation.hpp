@@ -41,6 +41,7 @@ struct PreparedTemplate {
   std::shared_ptr<const std::vector<Point3f>> centroids;   // p̄ of each template point's neighbourhood
   std::shared_ptr<const std::vector<Point3f>> normals;     // unit N, oriented towards +z (the scanner)
   double spacing_mm = 0;                                   // median nearest-neighbour distance
+  double coarse_spacing_mm = 0;                            // median 4th-neighbour distance (the coarser pitch)
   std::size_t neighbours = 0;
 };
 
@@ -58,6 +59,8 @@ struct AlignmentOptions {
   double min_fitness = 0.6;
 };
 
+void validate(const AlignmentOptions& options);  // Error naming the option
+
 struct Alignment {
   Transform T_scan_to_template = Transform::Identity();
   double fitness = 0;           // fraction of the ICP sample within the last level's distance
@@ -73,12 +76,14 @@ Alignment align_to_template(const PreparedTemplate& prepared, const std::vector<
                             const AlignmentOptions& options = {});
 
 struct DeviationOptions {
-  // A scan point whose nearest template point is farther than this many template spacings (in the template's
-  // plane) has no template under it: its deviation is NaN ("not covered"). The template must cover the scan.
+  // A scan point whose nearest template point is farther than this many template spacings (the coarser
+  // pitch, in the template's plane) has no template under it: its deviation is NaN ("not covered"). The template must cover the scan.
   double max_lateral_spacings = 4;
   // ... and at least this fraction of the scan must be covered, or the template is of another part or view.
   double min_covered_fraction = 0.8;
 };
+
+void validate(const DeviationOptions& options);
 
 struct DeviationResult {
   std::vector<float> deviation_mm;      // per scan point, along the template normal; NaN: not covered
@@ -92,5 +97,11 @@ struct DeviationResult {
 // Throws Error when less than min_covered_fraction of the scan lies over the template.
 DeviationResult deviation_from_template(const PreparedTemplate& prepared, const std::vector<Point3f>& scan_points_scan,
                                         const Transform& T_scan_to_template, const DeviationOptions& options = {});
+
+// The deviations of the same points moved slightly (the scan before filtering: z differs by the noise)
+// against the same template planes: E' = E + (q' - q) . N, no search. points_from: the points `deviation`
+// is of; points_to: the moved ones, one per point, in the same order.
+DeviationResult moved_deviation(const DeviationResult& deviation, const std::vector<Point3f>& points_from,
+                                const std::vector<Point3f>& points_to);
 
 }  // namespace deflash::seams

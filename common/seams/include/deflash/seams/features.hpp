@@ -80,10 +80,18 @@ struct FeatureResult {
   std::size_t discarded_pieces = 0;    // raised pieces too small or too short to be features
 };
 
-// scan: organized (a profile grid), scan frame; deviation: from deviation_from_template for this scan.
+// A scan with its deviations (deviation_from_template of these points).
+struct DeviatedScan {
+  const PointCloud& scan;             // organized (a profile grid), scan frame
+  const DeviationResult& deviation;
+};
+
+// grouped: the filtered scan, whose points above the threshold make the features. measured: the same
+// points before filtering (same grid, same order), on which the cross-sections are measured: a section
+// averages tens of points per bin anyway, and the filter would round a steep toe outwards by its sigma,
+// widening the base. Pass the filtered scan twice when there is no other.
 // Throws Error for an unorganized scan, mismatched sizes or invalid options.
-FeatureResult extract_features(const PointCloud& scan, const DeviationResult& deviation,
-                               const FeatureOptions& options = {});
+FeatureResult extract_features(const DeviatedScan& grouped, const DeviatedScan& measured, const FeatureOptions& options = {});
 
 // Arc length along a curve, tabulated densely, for equal-length stations and intervals.
 struct ArcLengthTable {

@@ -47,7 +47,8 @@ struct InspectionTimings {  // wall-clock ms per step
 struct Inspection {
   profile::ProfileScan scan;           // as filtered
   Alignment alignment;
-  DeviationResult deviation;
+  DeviationResult deviation;           // of the filtered scan
+  DeviationResult unfiltered_deviation;  // of the scan as read (what the cross-sections measure); empty without a filter
   FeatureResult features;
   RegionResult regions;
   std::vector<PolishingPass> passes;

@@ -40,8 +40,8 @@ struct PolishingPass {
   std::vector<robot::Pose> waypoints_scan;
 };
 
-// One set of passes per feature, in feature order. Throws Error for invalid options, or when no region
-// surface lies under a feature (nothing to run the passes on).
+// One set of passes per feature, in feature order; none for a feature with no region surface under it
+// (nothing to run the passes on). Throws Error for invalid options.
 std::vector<PolishingPass> plan_polishing(const std::vector<Feature>& features, const std::vector<Region>& regions,
                                           const PolishingOptions& options = {});
 
