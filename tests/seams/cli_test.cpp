@@ -18,10 +18,7 @@ using std::chrono::seconds;
 int run_deflash(const std::vector<std::string>& arguments, const std::filesystem::path& log, std::string* output) {
   std::vector<std::string> argv = {DEFLASH_EXE};
   argv.insert(argv.end(), arguments.begin(), arguments.end());
-  testing::ChildProcess process(argv, log);
-  const int code = process.wait(seconds(240));
-  if (output) *output = process.log_text();
-  return code;
+  return testing::run_to_completion(argv, log, seconds(240), output);
 }
 
 std::string read_text(const std::filesystem::path& path) {

@@ -72,13 +72,9 @@ TEST(Seams, WidthsAndHeightsPerIntervalMatchTheTruth) {
     const seams::Feature* feature = testing::feature_on(r.inspection.features.features, bead);
     ASSERT_NE(feature, nullptr);
     ASSERT_EQ(feature->intervals.size(), 3u);
-    const seams::ArcLengthTable table = seams::arc_length_table(feature->centerline_scan);
     for (std::size_t k = 0; k < feature->intervals.size(); ++k) {
       const seams::Interval& interval = feature->intervals[k];
-      // The truth over the same stretch of seam: the interval's ends mapped onto the true centerline.
-      const double s0 = testing::truth_s_near(bead, feature->centerline_scan.evaluate(table.parameter_at(interval.s_from_mm)));
-      const double s1 = testing::truth_s_near(bead, feature->centerline_scan.evaluate(table.parameter_at(interval.s_to_mm)));
-      const testing::TruthMeans truth = testing::truth_means(bead, s0, s1);
+      const testing::TruthMeans truth = testing::truth_over(*feature, interval, bead);
       EXPECT_GT(interval.stations, 10u);
       EXPECT_NEAR(interval.width_mm, truth.width_mm, 0.1) << "bead " << bead.id << " interval " << k + 1;
       EXPECT_NEAR(interval.height_mm, truth.height_mm, 0.02) << "bead " << bead.id << " interval " << k + 1;
@@ -232,12 +228,9 @@ TEST_P(SeamsOnOtherGrids, WidthsAndHeightsPerIntervalMatchTheTruth) {
   for (const synthetic::BeadTruth& bead : scan.beads) {
     const seams::Feature* feature = testing::feature_on(inspection.features.features, bead);
     ASSERT_NE(feature, nullptr);
-    const seams::ArcLengthTable table = seams::arc_length_table(feature->centerline_scan);
     for (std::size_t k = 0; k < feature->intervals.size(); ++k) {
       const seams::Interval& interval = feature->intervals[k];
-      const double s0 = testing::truth_s_near(bead, feature->centerline_scan.evaluate(table.parameter_at(interval.s_from_mm)));
-      const double s1 = testing::truth_s_near(bead, feature->centerline_scan.evaluate(table.parameter_at(interval.s_to_mm)));
-      const testing::TruthMeans truth = testing::truth_means(bead, s0, s1);
+      const testing::TruthMeans truth = testing::truth_over(*feature, interval, bead);
       EXPECT_NEAR(interval.width_mm, truth.width_mm, 0.1) << "bead " << bead.id << " interval " << k + 1;
       EXPECT_NEAR(interval.height_mm, truth.height_mm, 0.02) << "bead " << bead.id << " interval " << k + 1;
     }

@@ -83,4 +83,14 @@ inline const seams::Feature* feature_on(const std::vector<seams::Feature>& featu
   return best;
 }
 
+// The true mean width and height over the same stretch of seam as the measured interval: the interval's
+// ends mapped onto the true centerline.
+inline TruthMeans truth_over(const seams::Feature& feature, const seams::Interval& interval,
+                             const synthetic::BeadTruth& bead) {
+  const seams::ArcLengthTable table = seams::arc_length_table(feature.centerline_scan);
+  const double s0 = truth_s_near(bead, feature.centerline_scan.evaluate(table.parameter_at(interval.s_from_mm)));
+  const double s1 = truth_s_near(bead, feature.centerline_scan.evaluate(table.parameter_at(interval.s_to_mm)));
+  return truth_means(bead, s0, s1);
+}
+
 }  // namespace deflash::testing

@@ -62,4 +62,12 @@ std::string ChildProcess::log_text() const {
   return text.str();
 }
 
+int run_to_completion(std::vector<std::string> argv, const std::filesystem::path& log, std::chrono::milliseconds timeout,
+                      std::string* output) {
+  ChildProcess process(std::move(argv), log);
+  const int code = process.wait(timeout);
+  if (output) *output = process.log_text();
+  return code;
+}
+
 }  // namespace deflash::testing

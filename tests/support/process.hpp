@@ -29,4 +29,8 @@ class ChildProcess {
   std::filesystem::path log_;
 };
 
+// Runs argv until it exits (killed after `timeout`); returns wait()'s code and, when asked, the output.
+int run_to_completion(std::vector<std::string> argv, const std::filesystem::path& log, std::chrono::milliseconds timeout,
+                      std::string* output = nullptr);
+
 }  // namespace deflash::testing

@@ -3,15 +3,12 @@
 #include <cmath>
 #include <string>
 
+#include "basis.hpp"
 #include "deflash/core/error.hpp"
 #include "deflash/pathfit/nurbs.hpp"
 
 namespace deflash::pathfit {
-namespace detail {
-// Defined in bspline_surface.cpp (the B-spline basis shared by curve approximation and surfaces).
-std::size_t knot_span(const std::vector<double>& U, int p, std::size_t count, double t);
-void basis_derivatives(std::size_t span, double t, int p, const std::vector<double>& U, int nd, double* ders);
-}  // namespace detail
+
 
 namespace {
 

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <string>
 
+#include "basis.hpp"
 #include "deflash/core/error.hpp"
 
 namespace deflash::pathfit {
@@ -12,60 +13,7 @@ namespace {
 
 constexpr int kMaxDegree = 9;
 constexpr int kMaxOrder = kMaxDegree + 1;  // derivatives above the degree vanish; we still size for them
-using Row = std::array<double, kMaxDegree + 1>;
 
-// Non-zero basis functions N_{span-p..span, p}(t) and their derivatives up to nd (nd <= p), after
-// The NURBS Book A2.3: the triangular table of basis values of all degrees, with the knot differences
-// kept below the diagonal, then the derivative coefficients from the recurrence on lower degrees.
-void basis_derivatives(std::size_t span, double t, int p, const std::vector<double>& U, int nd,
-                       std::array<Row, kMaxOrder>& ders) {
-  std::array<Row, kMaxDegree + 1> ndu{};
-  std::array<double, kMaxDegree + 1> left{}, right{};
-  ndu[0][0] = 1.0;
-  for (int j = 1; j <= p; ++j) {
-    left[j] = t - U[span + 1 - j];
-    right[j] = U[span + j] - t;
-    double saved = 0.0;
-    for (int r = 0; r < j; ++r) {
-      ndu[j][r] = right[r + 1] + left[j - r];  // knot difference (> 0 on a non-empty span)
-      const double temp = ndu[r][j - 1] / ndu[j][r];
-      ndu[r][j] = saved + right[r + 1] * temp;
-      saved = left[j - r] * temp;
-    }
-    ndu[j][j] = saved;
-  }
-  for (int j = 0; j <= p; ++j) ders[0][j] = ndu[j][p];
-  std::array<Row, 2> a{};
-  for (int r = 0; r <= p; ++r) {
-    int s1 = 0, s2 = 1;
-    a[0][0] = 1.0;
-    for (int k = 1; k <= nd; ++k) {
-      double d = 0.0;
-      const int rk = r - k, pk = p - k;
-      if (r >= k) {
-        a[s2][0] = a[s1][0] / ndu[pk + 1][rk];
-        d = a[s2][0] * ndu[rk][pk];
-      }
-      const int j1 = rk >= -1 ? 1 : -rk;
-      const int j2 = (r - 1 <= pk) ? k - 1 : p - r;
-      for (int j = j1; j <= j2; ++j) {
-        a[s2][j] = (a[s1][j] - a[s1][j - 1]) / ndu[pk + 1][rk + j];
-        d += a[s2][j] * ndu[rk + j][pk];
-      }
-      if (r <= pk) {
-        a[s2][k] = -a[s1][k - 1] / ndu[pk + 1][r];
-        d += a[s2][k] * ndu[r][pk];
-      }
-      ders[k][r] = d;
-      std::swap(s1, s2);
-    }
-  }
-  double factor = p;
-  for (int k = 1; k <= nd; ++k) {
-    for (int j = 0; j <= p; ++j) ders[k][j] *= factor;
-    factor *= (p - k);
-  }
-}
 
 double binomial(int n, int k) {
   double result = 1;
@@ -194,15 +142,15 @@ std::vector<Eigen::Vector3d> Nurbs::derivatives(double t, int order) const {
   const std::size_t span = find_span(u);
   const int p = degree;
   const int nd = std::min(order, p);
-  std::array<Row, kMaxOrder> ders{};
-  basis_derivatives(span, u, p, knots, nd, ders);
+  std::array<double, kMaxOrder * kMaxOrder> ders{};  // ders[k * (p + 1) + j]
+  detail::basis_derivatives(span, u, p, knots, nd, ders.data());
   // Derivatives of the homogeneous curve (w P, w), then the quotient rule (A4.2).
   std::vector<Eigen::Vector3d> A(static_cast<std::size_t>(order) + 1, Eigen::Vector3d::Zero());
   std::vector<double> W(static_cast<std::size_t>(order) + 1, 0.0);
   for (int k = 0; k <= nd; ++k) {
     for (int j = 0; j <= p; ++j) {
       const std::size_t i = span - static_cast<std::size_t>(p) + static_cast<std::size_t>(j);
-      const double wn = ders[k][j] * weights[i];
+      const double wn = ders[std::size_t(k * (p + 1) + j)] * weights[i];
       A[k] += wn * control_points[i];
       W[k] += wn;
     }
@@ -219,13 +167,13 @@ std::vector<Eigen::Vector3d> Nurbs::derivatives(double t, int order) const {
 Eigen::Vector3d Nurbs::evaluate(double t) const {
   const double u = normalized_parameter(t);
   const std::size_t span = find_span(u);
-  std::array<Row, kMaxOrder> ders{};
-  basis_derivatives(span, u, degree, knots, 0, ders);
+  std::array<double, kMaxOrder> ders{};
+  detail::basis_derivatives(span, u, degree, knots, 0, ders.data());
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   double w = 0;
   for (int j = 0; j <= degree; ++j) {
     const std::size_t i = span - static_cast<std::size_t>(degree) + static_cast<std::size_t>(j);
-    const double wn = ders[0][j] * weights[i];
+    const double wn = ders[std::size_t(j)] * weights[i];
     sum += wn * control_points[i];
     w += wn;
   }
@@ -279,14 +227,14 @@ Nurbs interpolate_cubic(const std::vector<Eigen::Vector3d>& input, bool closed, 
     BandMatrix A(N, p);
     for (std::size_t k = 0; k < N; ++k) {
       const std::size_t span = curve.find_span(t[k]);
-      std::array<Row, kMaxOrder> ders{};
-      basis_derivatives(span, t[k], p, curve.knots, 0, ders);
+      std::array<double, kMaxOrder> ders{};
+      detail::basis_derivatives(span, t[k], p, curve.knots, 0, ders.data());
       for (int j = 0; j <= p; ++j) {
         const std::size_t column = span - p + static_cast<std::size_t>(j);
         if (column + p >= k && column <= k + p)
-          A.at(k, column) = ders[0][j];
+          A.at(k, column) = ders[std::size_t(j)];
         else  // averaged knots keep the collocation matrix within the band (NURBS Book 9.2.1)
-          require(ders[0][j] == 0.0, "interpolate_cubic: collocation entry outside the band at row " + std::to_string(k));
+          require(ders[std::size_t(j)] == 0.0, "interpolate_cubic: collocation entry outside the band at row " + std::to_string(k));
       }
     }
     std::vector<Eigen::Vector3d> rhs = Q;
@@ -315,11 +263,11 @@ Nurbs interpolate_cubic(const std::vector<Eigen::Vector3d>& input, bool closed, 
     // there and is 0): with Y_m = W_{(m+1) mod N} row k reads a Y_{k-1} + b Y_k + c Y_{k+1} = Q_k, cyclic.
     std::vector<double> sub(N), diag(N), super(N);
     for (std::size_t k = 0; k < N; ++k) {
-      std::array<Row, kMaxOrder> ders{};
-      basis_derivatives(k + p, t[k], p, curve.knots, 0, ders);
-      sub[k] = ders[0][0];
-      diag[k] = ders[0][1];
-      super[k] = ders[0][2];
+      std::array<double, kMaxOrder> ders{};
+      detail::basis_derivatives(k + p, t[k], p, curve.knots, 0, ders.data());
+      sub[k] = ders[0];
+      diag[k] = ders[1];
+      super[k] = ders[2];
     }
     // Sherman-Morrison: A = T + u v^T with the two corner entries moved into the rank-one part.
     const double alpha = super[N - 1];  // A[N-1][0]

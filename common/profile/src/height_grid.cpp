@@ -20,15 +20,6 @@ namespace {
 
 constexpr float kMissing = std::numeric_limits<float>::quiet_NaN();
 
-std::string read_text(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  require(bool(in), path.string() + ": cannot open the file");
-  std::ostringstream text;
-  text << in.rdbuf();
-  require(!in.bad(), path.string() + ": cannot read the file");
-  return text.str();
-}
-
 std::string_view trim(std::string_view text) {
   while (!text.empty() && (text.front() == ' ' || text.front() == '\r')) text.remove_prefix(1);
   while (!text.empty() && (text.back() == ' ' || text.back() == '\r')) text.remove_suffix(1);
@@ -77,6 +68,15 @@ std::string depth_name(int depth) {
 }
 
 }  // namespace
+
+std::string read_text(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  require(bool(in), path.string() + ": cannot open the file");
+  std::ostringstream text;
+  text << in.rdbuf();
+  require(!in.bad(), path.string() + ": cannot read the file");
+  return text.str();
+}
 
 HeightGrid read_csv_grid(const std::filesystem::path& path) {
   const std::string label = path.string();

@@ -21,6 +21,9 @@ struct ImageScale {
 };
 
 // Throw Error naming the file (and the line and column for CSV).
+// The whole file as text; Error naming the path when it cannot be read.
+std::string read_text(const std::filesystem::path& path);
+
 HeightGrid read_csv_grid(const std::filesystem::path& path);
 HeightGrid read_image_grid(const std::filesystem::path& path, const ImageScale& scale);
 

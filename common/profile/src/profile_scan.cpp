@@ -46,15 +46,6 @@ std::string lower(std::string text) {
 
 std::string extension_of(const std::filesystem::path& path) { return lower(path.extension().string()); }
 
-std::string read_text(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  require(bool(in), path.string() + ": cannot open the file");
-  std::ostringstream text;
-  text << in.rdbuf();
-  require(!in.bad(), path.string() + ": cannot read the file");
-  return text.str();
-}
-
 // Shortest spelling that reads back as the same double, for the descriptor.
 std::string exact_number(double value) {
   std::array<char, 64> buffer{};
@@ -133,7 +124,7 @@ Descriptor parse_descriptor(const std::filesystem::path& path) {
   const std::string label = path.string();
   YAML::Node root;
   try {
-    root = YAML::Load(read_text(path));
+    root = YAML::Load(detail::read_text(path));
   } catch (const YAML::Exception& e) {
     throw Error(label + ": not valid YAML: " + e.what());
   }

@@ -6,27 +6,18 @@
 #include <limits>
 
 #include "deflash/core/error.hpp"
+#include "numbers.hpp"
 #include "deflash/geometry/parallel.hpp"
 #include "deflash/registration/registration.hpp"
 
 namespace deflash::seams {
 namespace {
 
+using detail::format;
+using detail::median_of;
+
 using geometry::to_eigen;
 using geometry::to_point;
-
-std::string format(const char* pattern, double value) {
-  char text[64];
-  std::snprintf(text, sizeof text, pattern, value);
-  return text;
-}
-
-double median_of(std::vector<double> values) {
-  if (values.empty()) return 0;
-  const auto middle = values.begin() + std::ptrdiff_t(values.size() / 2);
-  std::nth_element(values.begin(), middle, values.end());
-  return *middle;
-}
 
 }  // namespace
 

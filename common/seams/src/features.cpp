@@ -11,6 +11,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "deflash/core/error.hpp"
+#include "numbers.hpp"
 #include "deflash/geometry/geometry.hpp"
 #include "deflash/geometry/kd_tree.hpp"
 #include "deflash/geometry/parallel.hpp"
@@ -18,25 +19,15 @@
 namespace deflash::seams {
 namespace {
 
+using detail::format;
+using detail::median_of;
+
 using geometry::to_eigen;
 using Vec3 = Eigen::Vector3d;
 constexpr std::int32_t kMissing = -1;
 // Grid neighbourhood of the grouping and the geodesic ordering: three cells either way, so that up to two
 // lost profiles (or dropped points) in a row inside a feature do not cut it in two.
 constexpr int kReach = 3;
-
-std::string format(const char* pattern, double value) {
-  char text[64];
-  std::snprintf(text, sizeof text, pattern, value);
-  return text;
-}
-
-double median_of(std::vector<double> values) {
-  if (values.empty()) return 0;
-  const auto middle = values.begin() + std::ptrdiff_t(values.size() / 2);
-  std::nth_element(values.begin(), middle, values.end());
-  return *middle;
-}
 
 // The grid as a dense image of point indices.
 struct GridIndex {

@@ -5,17 +5,14 @@
 #include <cstdio>
 
 #include "deflash/core/error.hpp"
+#include "numbers.hpp"
 
 namespace deflash::seams {
 namespace {
 
-using Vec3 = Eigen::Vector3d;
+using detail::format;
 
-std::string format(const char* pattern, double value) {
-  char text[64];
-  std::snprintf(text, sizeof text, pattern, value);
-  return text;
-}
+using Vec3 = Eigen::Vector3d;
 
 struct SurfacePoint {
   Vec3 point, normal, tangent;

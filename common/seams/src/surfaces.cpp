@@ -10,20 +10,17 @@
 #include <opencv2/imgproc.hpp>
 
 #include "deflash/core/error.hpp"
+#include "numbers.hpp"
 #include "deflash/geometry/geometry.hpp"
 #include "deflash/geometry/parallel.hpp"
 
 namespace deflash::seams {
 namespace {
 
+using detail::format;
+
 using geometry::to_eigen;
 using Vec3 = Eigen::Vector3d;
-
-std::string format(const char* pattern, double value) {
-  char text[64];
-  std::snprintf(text, sizeof text, pattern, value);
-  return text;
-}
 
 // A run of up to this many missing cells between footprint cells (lost profiles across a feature) belongs
 // to the footprint, so a region does not leak through it to the other side of the feature.
