@@ -1,8 +1,10 @@
 // Multi-megabyte point clouds whose payload the sample borrows from the caller's buffer.
 #include <gtest/gtest.h>
+#include <malloc.h>
 
 #include <chrono>
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
 #include <random>
 #include <string>
@@ -47,11 +49,34 @@ void expect_same_bytes(const SequenceView<std::uint8_t>& received, const std::ve
   }
 }
 
-TEST(Payload, AllocatorTuningForLargeSamplesIsHarmless) {
-  // Not checking the result: sanitizer builds have their own allocator and decline.
-  (void)keep_large_buffers_for_reuse();
-  std::vector<std::uint8_t> big(8 * 1024 * 1024, 1);
-  EXPECT_EQ(big.back(), 1);
+// Sanitizer builds bring their own allocator, which declines glibc's settings (keep_large_buffers_for_reuse
+// returns false there, by design).
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+constexpr bool kSanitizerAllocator = true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+constexpr bool kSanitizerAllocator = true;
+#else
+constexpr bool kSanitizerAllocator = false;
+#endif
+#else
+constexpr bool kSanitizerAllocator = false;
+#endif
+
+// What the tuning is for: a block of a large sample's size comes from the heap, not from a fresh mmap (glibc's
+// default threshold is 128 KiB, so without the tuning the 8 MiB block below is mapped and hblkhd grows by it).
+TEST(Payload, AllocatorTuningKeepsLargeSampleBuffersInTheHeap) {
+  if (kSanitizerAllocator) GTEST_SKIP() << "the sanitizer's allocator does not take glibc's settings";
+  ASSERT_TRUE(keep_large_buffers_for_reuse());
+  constexpr std::size_t kSample = std::size_t{8} << 20;
+  const std::size_t mapped_before = mallinfo2().hblkhd;
+  auto* block = static_cast<volatile char*>(std::malloc(kSample));
+  ASSERT_NE(block, nullptr);
+  block[0] = 1;
+  block[kSample - 1] = 1;
+  const std::size_t mapped_with_block = mallinfo2().hblkhd;
+  std::free(const_cast<char*>(block));
+  EXPECT_LT(mapped_with_block - mapped_before, kSample) << "the 8 MiB block was mapped from the kernel";
 }
 
 TEST(Payload, BorrowPointsTheSequenceAtTheCallersBuffer) {
