@@ -139,7 +139,7 @@ int main(int argc, char** argv) {
     app.add_option("--program-dir", program_dir_flag, "directory the RAPID modules are written to");
   };
   definition.make_handler = [&](ServiceContext& context) -> std::unique_ptr<StageHandler> {
-    pipeline::detail::YamlSection section = context.config.section("robot_gateway");
+    pipeline::YamlSection section = context.config.section("robot_gateway");
     std::string calibration_file, program_dir;
     section.read("calibration", calibration_file);
     section.read("program_dir", program_dir);

@@ -33,7 +33,7 @@ const std::atomic<bool>& stop_on_signals() {
 
 namespace {
 
-ServiceOptions read_service_options(pipeline::detail::YamlSection s) {
+ServiceOptions read_service_options(pipeline::YamlSection s) {
   ServiceOptions o;
   int heartbeat_ms = int(o.membership.heartbeat_period.count()), lease_ms = int(o.membership.lease.count());
   int reference_timeout_s = int(o.reference_timeout.count() / 1000), settle_ms = int(o.loop.settle.count());
@@ -95,7 +95,7 @@ const char* state_name(deflash_bus_JobState state) {
   return "unknown";
 }
 
-pipeline::PipelineOptions read_pipeline_options(pipeline::detail::YamlSection& config) {
+pipeline::PipelineOptions read_pipeline_options(pipeline::YamlSection& config) {
   const YAML::Node node = config.node("pipeline");
   pipeline::PipelineOptions options;
   if (node && !node.IsNull()) options = pipeline::parse_options(YAML::Dump(node), config.path() + ".pipeline");
@@ -139,11 +139,11 @@ int service_main(int argc, char** argv, const ServiceDefinition& definition) {
   std::unique_ptr<StatusBoard> statuses;
   ServiceOptions service_options;
   // The handler keeps the context (and through it the configuration) for its whole life.
-  std::unique_ptr<pipeline::detail::YamlSection> config;
+  std::unique_ptr<pipeline::YamlSection> config;
   std::unique_ptr<ServiceContext> context;
   try {
     const YAML::Node root = load_yaml(config_file);
-    config = std::make_unique<pipeline::detail::YamlSection>(root, config_file.empty() ? "(defaults)" : config_file,
+    config = std::make_unique<pipeline::YamlSection>(root, config_file.empty() ? "(defaults)" : config_file,
                                                              "deploy/config/" + definition.name + ".example.yaml");
     service_options = read_service_options(config->section("service"));
     if (bus_config.empty()) {

@@ -11,7 +11,7 @@
 
 #include "deflash/core/error.hpp"
 
-namespace deflash::pipeline::detail {
+namespace deflash::pipeline {
 
 class YamlSection {
  public:
@@ -87,4 +87,4 @@ class YamlSection {
   std::set<std::string> seen_;
 };
 
-}  // namespace deflash::pipeline::detail
+}  // namespace deflash::pipeline

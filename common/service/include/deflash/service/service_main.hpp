@@ -41,7 +41,7 @@ struct ServiceContext {
   std::string worker_id;
   ServiceOptions service;
   // The configuration file's other sections, read by the handler (unknown keys are errors).
-  pipeline::detail::YamlSection& config;
+  pipeline::YamlSection& config;
 };
 
 struct ServiceDefinition {
@@ -73,7 +73,7 @@ int run_service(int argc, char** argv, deflash_bus_Stage stage, std::string name
 const std::atomic<bool>& stop_on_signals();
 
 // The `pipeline:` section (the keys of deploy/config/pipeline.example.yaml), validated.
-pipeline::PipelineOptions read_pipeline_options(pipeline::detail::YamlSection& config);
+pipeline::PipelineOptions read_pipeline_options(pipeline::YamlSection& config);
 
 // The stage's name as in JobStatus and logs: acquisition, registration, segmentation, pathfit, robot-gateway.
 const char* stage_name(deflash_bus_Stage stage);

@@ -1,0 +1,13 @@
+# common/service's decisions (ownership, finished jobs, late reports, the reference cache) and the services'
+# own logic (scan-acquisition), without a bus: every test here runs in milliseconds.
+set(service_test_sources ownership_test.cpp)
+set(service_test_depends deflash::service deflash::test_support)
+if(TARGET deflash_scan_acquisition)
+  list(APPEND service_test_sources scan_acquisition_test.cpp)
+  list(APPEND service_test_depends deflash_scan_acquisition deflash::io)
+endif()
+deflash_test(test_service
+  SOURCES ${service_test_sources}
+  DEPENDS ${service_test_depends}
+  LABELS service
+  TIMEOUT 60)

@@ -1,0 +1,55 @@
+// scan-acquisition's own logic, without a bus.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <string>
+
+#include "acquisition.hpp"
+#include "scratch_dir.hpp"
+
+namespace deflash::acquisition {
+namespace {
+
+// An ASCII PLY of `points` whose entries with a NaN or Inf coordinate the reader drops.
+void write_ascii_ply(const std::filesystem::path& file, const std::vector<std::string>& points) {
+  std::ofstream out(file);
+  out << "ply\nformat ascii 1.0\nelement vertex " << points.size()
+      << "\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
+  for (const std::string& point : points) out << point << "\n";
+}
+
+TEST(ScanAcquisition, CountsThePointsTheReaderDroppedForNonFiniteCoordinates) {
+  testing::ScratchDir dir;
+  const auto file = dir.file("scan.ply");
+  write_ascii_ply(file, {"0 0 0", "nan 1 2", "1 0 0", "0 inf 0", "0 1 0", "-inf 0 nan"});
+  const AcquiredScan scan = read_scan(file);
+  EXPECT_EQ(scan.cloud.size(), 3u);
+  EXPECT_EQ(scan.points_removed, 3u);
+  EXPECT_EQ(scan.points_read, 6u);
+  EXPECT_EQ(scan.cloud.frame_id, "scan");
+}
+
+TEST(ScanAcquisition, ReportsNothingRemovedForAFiniteScan) {
+  testing::ScratchDir dir;
+  const auto file = dir.file("scan.ply");
+  write_ascii_ply(file, {"0 0 0", "1 0 0", "0 1 0"});
+  const AcquiredScan scan = read_scan(file);
+  EXPECT_EQ(scan.cloud.size(), 3u);
+  EXPECT_EQ(scan.points_removed, 0u);
+  EXPECT_EQ(scan.points_read, 3u);
+}
+
+TEST(ScanAcquisition, PartNumbersThatCouldLeaveTheModelLibraryAreRefused) {
+  EXPECT_TRUE(valid_part_number("BRK-1042_rev.B"));
+  EXPECT_FALSE(valid_part_number(""));
+  EXPECT_FALSE(valid_part_number("."));
+  EXPECT_FALSE(valid_part_number(".."));
+  EXPECT_FALSE(valid_part_number("../etc/passwd"));
+  EXPECT_FALSE(valid_part_number("a/b"));
+  EXPECT_FALSE(valid_part_number(std::string(65, 'a')));
+  EXPECT_TRUE(valid_part_number(std::string(64, 'a')));
+}
+
+}  // namespace
+}  // namespace deflash::acquisition
