@@ -9,13 +9,23 @@
 
 namespace deflash::service {
 
-ReferenceCache::ReferenceCache(const dds::Participant& participant, Log& log, std::size_t capacity)
-    : log_(log),
-      capacity_(std::max<std::size_t>(capacity, 1)),
-      topic_(participant),
-      reader_(participant, topic_, dds::qos::stage_results()) {}
+std::string preparation_key(const std::string& model_id, const Parameters& parameters) {
+  // Lengths first, so that no name or value (which may hold any character) can fake a separator.
+  std::string key = model_id;
+  for (const auto& [name, value] : parameters)
+    key += "|" + std::to_string(name.size()) + ":" + name + "=" + std::to_string(value.size()) + ":" + value;
+  return key;
+}
 
-void ReferenceCache::poll(const pipeline::PipelineOptions* prepare_with) {
+ReferenceCache::ReferenceCache(const dds::Participant& participant, Log& log, pipeline::PipelineOptions options,
+                               std::size_t capacity)
+    : log_(log),
+      options_(std::move(options)),
+      topic_(participant),
+      reader_(participant, topic_, dds::qos::stage_results()),
+      prepared_(capacity) {}
+
+void ReferenceCache::poll(bool prepare) {
   std::vector<std::string> arrived;
   for (;;) {
     auto samples = reader_.take(16);
@@ -35,26 +45,23 @@ void ReferenceCache::poll(const pipeline::PipelineOptions* prepare_with) {
       received_[id] = std::move(entry);
     }
   }
-  if (!prepare_with) return;
+  if (!prepare) return;
   const std::atomic<bool> not_stopping{false};
   for (const std::string& id : arrived) {
     try {
-      get(id, *prepare_with, "", std::chrono::milliseconds(0), not_stopping);
+      get(id, {}, std::chrono::milliseconds(0), not_stopping);
     } catch (const std::exception& e) {
       log_.warn("", "reference model " + id + " could not be prepared: " + e.what());  // its jobs will say so
     }
   }
 }
 
-pipeline::ReferenceHandle ReferenceCache::get(const std::string& model_id, const pipeline::PipelineOptions& options,
-                                              const std::string& options_key, std::chrono::milliseconds timeout,
-                                              const std::atomic<bool>& stop) {
-  const std::string key = model_id + "|" + options_key;
-  if (auto found = prepared_.find(key); found != prepared_.end()) {
-    recently_used_.erase(std::find(recently_used_.begin(), recently_used_.end(), key));
-    recently_used_.push_back(key);
-    return found->second;
-  }
+pipeline::ReferenceHandle ReferenceCache::get(const std::string& model_id, const Parameters& parameters,
+                                              std::chrono::milliseconds timeout, const std::atomic<bool>& stop) {
+  const std::string key = preparation_key(model_id, parameters);
+  if (const pipeline::ReferenceHandle* found = prepared_.find(key)) return *found;
+  const pipeline::PipelineOptions options =
+      parameters.empty() ? options_ : pipeline::with_parameters(options_, parameters);
   const auto deadline = std::chrono::steady_clock::now() + timeout;
   poll();
   while (!received_.count(model_id)) {
@@ -70,17 +77,8 @@ pipeline::ReferenceHandle ReferenceCache::get(const std::string& model_id, const
   log_.info("", "prepared reference model " + model_id + " in " +
                     std::to_string(int(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count())) +
                     " ms");
-  remember(key, model);
+  prepared_.put(key, model);
   return model;
-}
-
-void ReferenceCache::remember(const std::string& key, pipeline::ReferenceHandle model) {
-  prepared_[key] = std::move(model);
-  recently_used_.push_back(key);
-  while (recently_used_.size() > capacity_) {
-    prepared_.erase(recently_used_.front());
-    recently_used_.pop_front();
-  }
 }
 
 }  // namespace deflash::service

@@ -1,36 +1,50 @@
 #pragma once
 // The reference models a stage has received (deflash_reference_model), and the models prepared from them
-// (sampled, featured, with their surface), cached by model id: a part's model is prepared once, not per job.
+// (sampled, featured, with their surface), cached: a part's model is prepared once, not per job.
+//
+// A preparation is keyed by what its options are made from, by construction: the cache holds the
+// configured options and makes a job's options from them and the job's parameters itself, so two jobs share
+// a preparation exactly when their options are the same function of the same inputs. (A job whose
+// parameters touch only later steps, say segmentation.tolerance_mm, gets a preparation of its own: a cost,
+// never a stale model.)
 #include <atomic>
 #include <chrono>
-#include <deque>
 #include <map>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "deflash/dds/entity.hpp"
 #include "deflash/dds/reader.hpp"
 #include "deflash/pipeline/options.hpp"
 #include "deflash/pipeline/pipeline.hpp"
 #include "deflash/service/log.hpp"
+#include "deflash/service/recently_used.hpp"
 
 namespace deflash::service {
 
+using Parameters = std::vector<std::pair<std::string, std::string>>;
+
+// The cache key of a model prepared with the configured options and these job parameters (applied in this
+// order: a later parameter overrides an earlier one of the same name, so the order is part of the key).
+std::string preparation_key(const std::string& model_id, const Parameters& parameters);
+
 class ReferenceCache {
  public:
-  // capacity: prepared models kept (least recently used ones go); received models are kept as long as
-  // their writers keep them.
-  ReferenceCache(const dds::Participant& participant, Log& log, std::size_t capacity = 4);
+  // options: the configured ones, which every preparation starts from. capacity: prepared models kept (the
+  // least recently used ones go); received models are kept as long as their writers keep them.
+  ReferenceCache(const dds::Participant& participant, Log& log, pipeline::PipelineOptions options,
+                 std::size_t capacity = 4);
 
-  // Takes the models that arrived. With `prepare_with`, a new model is prepared at once with those options
-  // (a job's default options), so that the first job of a part does not wait for it.
-  void poll(const pipeline::PipelineOptions* prepare_with = nullptr);
+  // Takes the models that arrived. With `prepare`, a new model is prepared at once with the configured
+  // options, so that the first job of a part does not wait for it.
+  void poll(bool prepare = false);
 
-  // The model with this id prepared with `options` (a job whose parameters change the options gets its own
-  // preparation). Waits up to `timeout` for the model to arrive; throws Error when it does not, when it could
-  // not be decoded, or when it cannot be prepared.
-  pipeline::ReferenceHandle get(const std::string& model_id, const pipeline::PipelineOptions& options,
-                                const std::string& options_key, std::chrono::milliseconds timeout,
-                                const std::atomic<bool>& stop);
+  // The model with this id prepared with the configured options and the job's parameters. Waits up to
+  // `timeout` for the model to arrive; throws Error when it does not, when it could not be decoded, when a
+  // parameter is bad, or when it cannot be prepared.
+  pipeline::ReferenceHandle get(const std::string& model_id, const Parameters& parameters,
+                                std::chrono::milliseconds timeout, const std::atomic<bool>& stop);
 
  private:
   struct Received {
@@ -39,13 +53,11 @@ class ReferenceCache {
   };
 
   Log& log_;
-  std::size_t capacity_;
+  pipeline::PipelineOptions options_;
   dds::Topic<deflash_bus_ReferenceModel> topic_;
   dds::Reader<deflash_bus_ReferenceModel> reader_;
   std::map<std::string, Received> received_;
-  std::map<std::string, pipeline::ReferenceHandle> prepared_;
-  std::deque<std::string> recently_used_;  // prepared keys, most recent last
-  void remember(const std::string& key, pipeline::ReferenceHandle model);
+  RecentlyUsed<pipeline::ReferenceHandle> prepared_;
 };
 
 }  // namespace deflash::service
