@@ -15,7 +15,8 @@ StatusBoard::StatusBoard(const dds::Participant& participant, std::string worker
       retention_jobs_(std::max<std::size_t>(retention_jobs, 1)),
       topic_(participant),
       writer_(participant, topic_, dds::qos::job_status()),
-      reader_(participant, topic_, dds::qos::job_status()) {}
+      reader_(participant, topic_, dds::qos::job_status()),
+      latest_(stage) {}
 
 void StatusBoard::report(const std::string& job_id, deflash_bus_JobState state, float progress,
                          const std::string& message) {
@@ -38,7 +39,7 @@ void StatusBoard::report(const std::string& job_id, deflash_bus_JobState state, 
   status.started_at_ns = times->second.started_at_ns;
   status.updated_at_ns = now;
   writer_.write(status);
-  remember(job_id, StatusEntry{state, progress, message, worker_id_});
+  latest_.apply(stage_, job_id, StatusEntry{state, progress, message, worker_id_});
 
   // Bounded memory: the oldest finished jobs' statuses leave this writer's history.
   while (reported_.size() > retention_jobs_) {
@@ -57,35 +58,34 @@ void StatusBoard::refresh() {
     if (samples.empty()) break;
     for (const auto& [status, info] : samples) {
       (void)info;
-      if (status.stage < stage_) continue;
-      const std::string job_id(dds::bounded_view(status.job_id));
-      if (status.stage > stage_) {
-        // A later stage has the job: this stage finished it, also if this instance (restarted) never saw
-        // that. Without this a restarted instance would run again every job still held upstream.
-        if (!latest_.count(job_id) || !is_final(latest_[job_id].state))
-          remember(job_id, StatusEntry{deflash_bus_JOB_STATE_DONE, 1, "finished (a later stage has it)", ""});
-        continue;
-      }
-      remember(job_id, StatusEntry{status.state, status.progress, std::string(dds::unbounded_view(status.message)),
-                                   std::string(dds::bounded_view(status.worker_id))});
+      latest_.apply(status.stage, std::string(dds::bounded_view(status.job_id)),
+                    StatusEntry{status.state, status.progress, std::string(dds::unbounded_view(status.message)),
+                                std::string(dds::bounded_view(status.worker_id))});
     }
   }
 }
 
-void StatusBoard::remember(const std::string& job_id, StatusEntry entry) {
+void StatusBoard::forget(const std::string& job_id) { latest_.forget(job_id); }
+
+std::optional<StatusEntry> StatusBoard::latest(const std::string& job_id) const { return latest_.latest(job_id); }
+
+void JobStatuses::apply(deflash_bus_Stage reported_stage, const std::string& job_id, StatusEntry entry) {
+  if (reported_stage < stage_) return;
+  if (reported_stage > stage_) {
+    // Without this a restarted instance would run again every job still held upstream.
+    const auto known = latest_.find(job_id);
+    if (known != latest_.end() && is_final(known->second.state)) return;
+    entry = StatusEntry{deflash_bus_JOB_STATE_DONE, 1, "finished (a later stage has it)", ""};
+  }
   auto [it, is_new] = latest_.try_emplace(job_id, entry);
-  // A final report stays: a slower instance's late progress on the same job must not reopen it.
   if (!is_new && !(is_final(it->second.state) && !is_final(entry.state))) it->second = std::move(entry);
-  // Reports of jobs this instance never holds (later stages') would pile up: keep a bounded number.
-  if (latest_.size() > kMaxRemembered) {
-    for (auto at = latest_.begin(); at != latest_.end() && latest_.size() > kMaxRemembered / 2;)
+  if (latest_.size() > max_remembered_) {
+    for (auto at = latest_.begin(); at != latest_.end() && latest_.size() > max_remembered_ / 2;)
       at = is_final(at->second.state) ? latest_.erase(at) : std::next(at);
   }
 }
 
-void StatusBoard::forget(const std::string& job_id) { latest_.erase(job_id); }
-
-std::optional<StatusEntry> StatusBoard::latest(const std::string& job_id) const {
+std::optional<StatusEntry> JobStatuses::latest(const std::string& job_id) const {
   const auto found = latest_.find(job_id);
   if (found == latest_.end()) return std::nullopt;
   return found->second;
