@@ -14,6 +14,7 @@
 #include "deflash/core/error.hpp"
 #include "deflash/core/format.hpp"
 #include "deflash/dds/fields.hpp"
+#include "deflash/io/file_format.hpp"
 #include "deflash/io/point_cloud_io.hpp"
 #include "deflash/pipeline/pipeline.hpp"
 #include "deflash/service/job_inputs.hpp"
@@ -29,6 +30,10 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 double ms_since(Clock::time_point start) { return std::chrono::duration<double, std::milli>(Clock::now() - start).count(); }
+
+// What the hot folder and the model library are searched for, in this order.
+constexpr io::FileFormat kScanFormats[] = {io::FileFormat::Pcd, io::FileFormat::Ply};
+constexpr io::FileFormat kModelFormats[] = {io::FileFormat::Stl, io::FileFormat::Ply, io::FileFormat::Pcd};
 
 struct Request {
   JobInfo job;
@@ -183,8 +188,8 @@ class Acquisition final : public StageHandler {
     const auto deadline = Clock::now() + std::chrono::seconds(options_.hot_folder_timeout_s);
     std::uintmax_t last_size = 0;
     for (int stable = 0; Clock::now() < deadline && !context_.stop;) {
-      for (const char* ext : {".pcd", ".ply"}) {
-        const fs::path file = options_.hot_folder / (request.job.job_id + ext);
+      for (const io::FileFormat format : kScanFormats) {
+        const fs::path file = options_.hot_folder / (request.job.job_id + io::extension_of(format));
         std::error_code error;
         const std::uintmax_t size = fs::file_size(file, error);
         if (error) continue;
@@ -211,8 +216,8 @@ class Acquisition final : public StageHandler {
     require(valid_part_number(part), "part number '" + part + "' is not a valid model name (letters, digits, - _ .)");
     require(!options_.model_library.empty(),
             "the job names no reference file and no model library is configured (acquisition.model_library)");
-    for (const char* ext : {".stl", ".ply", ".pcd"}) {
-      const fs::path file = options_.model_library / (part + ext);
+    for (const io::FileFormat format : kModelFormats) {
+      const fs::path file = options_.model_library / (part + io::extension_of(format));
       if (fs::is_regular_file(file)) return fs::weakly_canonical(file);
     }
     throw Error("unknown part number '" + part + "': no " + part + ".stl, .ply or .pcd in the model library " +

@@ -38,7 +38,7 @@ TEST(PointCloudFile, UnknownExtensionIsNamed) {
   test::write_bytes(dir.file("scan.xyz"), "1 2 3\n");
   EXPECT_ERROR(read_point_cloud(dir.file("scan.xyz")),
                "scan.xyz: unknown point cloud file extension '.xyz' (expected .ply or .pcd)");
-  EXPECT_ERROR(read_point_cloud(dir.file("scan")), "scan: no file extension to choose a format by");
+  EXPECT_ERROR(read_point_cloud(dir.file("scan")), "scan: no file extension to choose a point cloud format by");
   EXPECT_ERROR(write_point_cloud(test::sample_cloud(), dir.file("out.las")),
                "out.las: unknown point cloud file extension '.las'");
 }

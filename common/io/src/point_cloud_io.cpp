@@ -1,28 +1,14 @@
 #include "deflash/io/point_cloud_io.hpp"
 
 #include <algorithm>
-#include <cctype>
 
 #include "cloud_assembly.hpp"
 #include "deflash/core/error.hpp"
+#include "deflash/io/file_format.hpp"
 #include "file_access.hpp"
 
 namespace deflash::io {
 namespace {
-
-enum class FileKind { Ply, Pcd };
-
-FileKind kind_by_extension(const std::filesystem::path& path) {
-  std::string extension = path.extension().string();
-  std::transform(extension.begin(), extension.end(), extension.begin(),
-                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  if (extension == ".ply") return FileKind::Ply;
-  if (extension == ".pcd") return FileKind::Pcd;
-  const std::string label = detail::file_label(path);
-  if (extension.empty()) throw Error(label + ": no file extension to choose a format by (expected .ply or .pcd)");
-  throw Error(label + ": unknown point cloud file extension '" + path.extension().string() +
-              "' (expected .ply or .pcd)");
-}
 
 bool is_plain_word(const std::string& text) {
   return !text.empty() && std::all_of(text.begin(), text.end(), [](char c) { return c > ' ' && c < 0x7f; });
@@ -56,11 +42,11 @@ void check_attributes_writable(const PointCloud& cloud, const std::string& label
 }  // namespace detail
 
 ReadResult read_point_cloud(const std::filesystem::path& path) {
-  return kind_by_extension(path) == FileKind::Ply ? read_ply(path) : read_pcd(path);
+  return point_cloud_format(path) == FileFormat::Ply ? read_ply(path) : read_pcd(path);
 }
 
 void write_point_cloud(const PointCloud& cloud, const std::filesystem::path& path) {
-  if (kind_by_extension(path) == FileKind::Ply)
+  if (point_cloud_format(path) == FileFormat::Ply)
     write_ply(cloud, path);
   else
     write_pcd(cloud, path);

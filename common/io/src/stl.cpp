@@ -11,6 +11,7 @@
 #include <unordered_map>
 
 #include "deflash/core/error.hpp"
+#include "deflash/io/file_format.hpp"
 #include "deflash/io/point_cloud_io.hpp"
 #include "file_access.hpp"
 #include "scalar_type.hpp"
@@ -22,13 +23,6 @@ namespace {
 constexpr std::size_t kBinaryHeaderBytes = 80;
 constexpr std::size_t kBinaryPreambleBytes = 84;  // header + uint32 facet count
 constexpr std::size_t kBinaryFacetBytes = 50;     // normal, 3 corners (12 floats), uint16 attribute
-
-std::string lowercase_extension(const std::filesystem::path& path) {
-  std::string extension = path.extension().string();
-  std::transform(extension.begin(), extension.end(), extension.begin(),
-                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  return extension;
-}
 
 bool finite(const Point3f& p) { return std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z); }
 
@@ -427,13 +421,7 @@ TriangleMesh read_stl(const std::filesystem::path& path, MeshReadStats* stats) {
 }
 
 TriangleMesh read_mesh(const std::filesystem::path& path, MeshReadStats* stats) {
-  const std::string extension = lowercase_extension(path);
-  const std::string label = detail::file_label(path);
-  if (extension == ".stl") return read_stl(path, stats);
-  if (extension != ".ply") {
-    if (extension.empty()) throw Error(label + ": no file extension to choose a mesh format by (expected .stl or .ply)");
-    throw Error(label + ": unknown mesh file extension '" + path.extension().string() + "' (expected .stl or .ply)");
-  }
+  if (require_format(path, {FileFormat::Stl, FileFormat::Ply}, "mesh") == FileFormat::Stl) return read_stl(path, stats);
   return mesh_from_ply(read_ply(path), path, stats);
 }
 

@@ -8,6 +8,7 @@
 #include "deflash/core/format.hpp"
 #include "deflash/geometry/geometry.hpp"
 #include "deflash/geometry/kd_tree.hpp"
+#include "deflash/io/file_format.hpp"
 #include "deflash/io/point_cloud_io.hpp"
 #include "deflash/io/stl.hpp"
 #include "deflash/mesh/mesh_surface.hpp"
@@ -31,12 +32,6 @@ using Clock = std::chrono::steady_clock;
 
 double ms_since(Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-}
-
-std::string lowercase_extension(const std::filesystem::path& file) {
-  std::string ext = file.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
-  return ext;
 }
 
 Eigen::Vector3d bounds_centre(const std::vector<Point3f>& points) {
@@ -148,20 +143,18 @@ ReferenceHandle make_reference(const PointCloud& cloud, const PipelineOptions& o
 }
 
 ReferenceData read_reference(const std::filesystem::path& file) {
-  const std::string ext = lowercase_extension(file);
+  const io::FileFormat format = io::require_format(file, {io::FileFormat::Stl, io::FileFormat::Ply, io::FileFormat::Pcd}, "reference");
   ReferenceData data;
   data.label = file.string();
-  if (ext == ".stl") {
+  if (format == io::FileFormat::Stl) {
     data.mesh = io::read_stl(file);
-  } else if (ext == ".ply") {
+  } else if (format == io::FileFormat::Ply) {
     // One read decides whether the PLY is a mesh (it has faces) or points.
     io::ReadResult read = io::read_ply(file);
     if (read.triangles.empty()) data.points = std::move(read.cloud);
     else data.mesh = io::mesh_from_ply(std::move(read), file);
-  } else if (ext == ".pcd") {
-    data.points = io::read_pcd(file).cloud;
   } else {
-    throw Error(data.label + ": unknown reference format '" + ext + "' (expected .stl, .ply or .pcd)");
+    data.points = io::read_pcd(file).cloud;
   }
   return data;
 }
