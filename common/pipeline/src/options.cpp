@@ -288,8 +288,8 @@ void validate(const PipelineOptions& options) {
           "reference.part_axis: must be a non-zero direction [x, y, z] in the reference frame");
   require(r.mesh_sample_points >= 1000 && r.mesh_sample_points <= 20000000,
           "reference.mesh_sample_points: " + std::to_string(r.mesh_sample_points) + " is outside 1000..20000000");
-  require(r.normal_neighbours >= 3 && r.normal_neighbours <= 32,
-          "reference.normal_neighbours: " + std::to_string(r.normal_neighbours) + " is outside 3..32");
+  require(r.normal_neighbours >= 3 && r.normal_neighbours <= 200,
+          "reference.normal_neighbours: " + std::to_string(r.normal_neighbours) + " is outside 3..200");
   require(options.output.image_mm_per_pixel > 0 && options.output.image_mm_per_pixel <= 100,
           "output.image_mm_per_pixel: " + std::to_string(options.output.image_mm_per_pixel) +
               " mm/pixel is outside (0, 100]");
