@@ -10,3 +10,17 @@ T_scan_to_base: [ 0, 1,  0,  900,
                  -1, 0,  0,    0,
                   0, 0,  1, -150,
                   0, 0,  0,    1 ]
+# With a robot model the run plans the grinding process, checks reach and writes the program in the
+# language of robot.program_format (pipeline.example.yaml). Models: ur5e, ur10e, irb4600-60-2.05.
+# The base pose in the scanner frame is inverse(T_scan_to_base); the robot's base frame is the controller's.
+# robot: irb4600-60-2.05
+# tool:
+#   T_flange_to_tcp: [1, 0, 0, 0,        # the TCP (wheel contact point) in the flange frame, mm;
+#                     0, 1, 0, 0,        # its z points into the part
+#                     0, 0, 1, 250,
+#                     0, 0, 0, 1]
+#   wheel_radius_mm: 25
+#   mass_kg: 3
+# fixture:                               # read; not yet collision-checked
+#   T_fixture_to_base: [1, 0, 0, 900, 0, 1, 0, 0, 0, 0, 1, -300, 0, 0, 0, 1]
+#   size_mm: [400, 400, 300]

@@ -132,3 +132,44 @@ TEST(Calibration, CheckNamesTheCalibrationAndKey) {
 
 }  // namespace
 }  // namespace deflash::robot
+
+namespace deflash::robot {
+namespace {
+
+TEST(Calibration, ReadsTheRobotToolAndFixture) {
+  const Eigen::Matrix4d tcp = rigid(0.3, Eigen::Vector3d::UnitX(), Eigen::Vector3d(0, 40, 250));
+  const std::string base = "id: cell\nT_scan_to_base: " + yaml_list(kScanToBase) + "\n";
+  const Calibration c = parse_calibration(base + "robot: ur10e\ntool:\n  T_flange_to_tcp: " + yaml_list(tcp) +
+                                              "\n  wheel_radius_mm: 30\nfixture:\n  T_fixture_to_base: " +
+                                              yaml_list(kWorkobjectToBase) + "\n  size_mm: [400, 300, 200]\n",
+                                          "cell.yaml");
+  EXPECT_EQ(c.robot_model, "ur10e");
+  EXPECT_EQ(c.tool.T_flange_to_tcp, tcp);
+  EXPECT_EQ(c.tool.wheel_radius_mm, 30);
+  EXPECT_EQ(c.tool.mass_kg, 3);
+  ASSERT_TRUE(c.fixture.has_value());
+  EXPECT_EQ(c.fixture->size_mm, Eigen::Vector3d(400, 300, 200));
+  // Without a robot nothing of it is required (the plain RAPID module's calibration).
+  EXPECT_TRUE(parse_calibration(base, "cell.yaml").robot_model.empty());
+  struct Case {
+    std::string yaml, expected;
+  };
+  const std::vector<Case> cases = {
+      {base + "robot: ur10e\n", "cell.yaml: tool: missing"},
+      {base + "robot: ur10e\ntool:\n  wheel_radius_mm: 30\n", "tool.T_flange_to_tcp: missing"},
+      {base + "robot: ur10e\ntool:\n  T_flange_to_tcp: " + yaml_list(tcp) + "\n", "tool.wheel_radius_mm: missing"},
+      {base + "robot: ur10e\ntool:\n  T_flange_to_tcp: " + yaml_list(tcp) + "\n  wheel_radius_mm: -2\n",
+       "tool.wheel_radius_mm: -2 must be > 0"},
+      {base + "robot: ur10e\ntool:\n  T_flange_to_tcp: " + yaml_list(tcp) + "\n  wheel_radius_mm: 2\n  radius: 3\n",
+       "tool.radius: unknown key"},
+      {base + "tool:\n  wheel_radius_mm: 2\n", "tool: given without robot"},
+      {base + "fixture:\n  size_mm: [1, 2, 3]\n", "fixture: expected T_fixture_to_base"},
+  };
+  for (const Case& k : cases) {
+    const std::string message = error_of([&] { parse_calibration(k.yaml, "cell.yaml"); });
+    EXPECT_NE(message.find(k.expected), std::string::npos) << k.yaml << "\n-> " << message;
+  }
+}
+
+}  // namespace
+}  // namespace deflash::robot

@@ -65,8 +65,10 @@ Calibration parse_calibration(const std::string& yaml_text, const std::string& s
   require(root.IsMap(), source_name + ": expected a calibration mapping (id, T_scan_to_base, T_workobject_to_base)");
   for (const auto& entry : root) {
     const std::string key = entry.first.IsScalar() ? entry.first.Scalar() : YAML::Dump(entry.first);
-    require(key == "id" || key == "T_scan_to_base" || key == "T_workobject_to_base",
-            source_name + ": " + key + ": unknown key (known: id, T_scan_to_base, T_workobject_to_base)");
+    require(key == "id" || key == "T_scan_to_base" || key == "T_workobject_to_base" || key == "robot" ||
+                key == "tool" || key == "fixture",
+            source_name + ": " + key +
+                ": unknown key (known: id, T_scan_to_base, T_workobject_to_base, robot, tool, fixture)");
   }
   Calibration calibration;
   const YAML::Node id = root["id"];
@@ -80,6 +82,56 @@ Calibration parse_calibration(const std::string& yaml_text, const std::string& s
   calibration.T_scan_to_base = read_matrix(scan, source_name + ": T_scan_to_base");
   if (const YAML::Node workobject = root["T_workobject_to_base"])
     calibration.T_workobject_to_base = read_matrix(workobject, source_name + ": T_workobject_to_base");
+  if (const YAML::Node robot = root["robot"]) {
+    require(robot.IsScalar() && !robot.Scalar().empty(),
+            source_name + ": robot: expected the robot model's name (e.g. ur5e), got '" + YAML::Dump(robot) + "'");
+    calibration.robot_model = robot.Scalar();
+    const YAML::Node tool = root["tool"];
+    require(tool && tool.IsMap(), source_name + ": tool: missing; with a robot the calibration names the tool "
+                                                "(T_flange_to_tcp, wheel_radius_mm)");
+    for (const auto& entry : tool) {
+      const std::string key = entry.first.Scalar();
+      require(key == "T_flange_to_tcp" || key == "wheel_radius_mm" || key == "mass_kg",
+              source_name + ": tool." + key + ": unknown key (known: T_flange_to_tcp, wheel_radius_mm, mass_kg)");
+    }
+    require(bool(tool["T_flange_to_tcp"]), source_name + ": tool.T_flange_to_tcp: missing (the TCP in the flange frame)");
+    calibration.tool.T_flange_to_tcp = read_matrix(tool["T_flange_to_tcp"], source_name + ": tool.T_flange_to_tcp");
+    check_rigid_transform(calibration.tool.T_flange_to_tcp, source_name + ": tool.T_flange_to_tcp");
+    auto positive = [&](const YAML::Node& node, const std::string& key, double& value) {
+      if (!node[key]) return false;
+      try {
+        value = node[key].as<double>();
+      } catch (const YAML::Exception&) {
+        throw Error(source_name + ": tool." + key + ": expected a number, got '" + YAML::Dump(node[key]) + "'");
+      }
+      require(std::isfinite(value) && value > 0,
+              source_name + ": tool." + key + ": " + format_number(value) + " must be > 0");
+      return true;
+    };
+    require(positive(tool, "wheel_radius_mm", calibration.tool.wheel_radius_mm),
+            source_name + ": tool.wheel_radius_mm: missing (the grinding wheel's radius, mm)");
+    positive(tool, "mass_kg", calibration.tool.mass_kg);
+  } else {
+    require(!root["tool"], source_name + ": tool: given without robot (name the robot model)");
+  }
+  if (const YAML::Node fixture = root["fixture"]) {
+    require(fixture.IsMap() && fixture["T_fixture_to_base"] && fixture["size_mm"],
+            source_name + ": fixture: expected T_fixture_to_base (16 numbers) and size_mm ([x, y, z], mm)");
+    Fixture f;
+    f.T_fixture_to_base = read_matrix(fixture["T_fixture_to_base"], source_name + ": fixture.T_fixture_to_base");
+    check_rigid_transform(f.T_fixture_to_base, source_name + ": fixture.T_fixture_to_base");
+    const YAML::Node size = fixture["size_mm"];
+    require(size.IsSequence() && size.size() == 3, source_name + ": fixture.size_mm: expected [x, y, z] in mm");
+    for (std::size_t i = 0; i < 3; ++i) {
+      try {
+        f.size_mm[Eigen::Index(i)] = size[i].as<double>();
+      } catch (const YAML::Exception&) {
+        throw Error(source_name + ": fixture.size_mm: expected [x, y, z] in mm");
+      }
+      require(f.size_mm[Eigen::Index(i)] > 0, source_name + ": fixture.size_mm: every size must be > 0 mm");
+    }
+    calibration.fixture = f;
+  }
   check(calibration, source_name);
   return calibration;
 }

@@ -13,17 +13,42 @@
 //   id: "cell-3 2026-11-02"            # required free text; written into every program header
 //   T_scan_to_base: [16 numbers]       # required; row-major 4x4, translation in mm
 //   T_workobject_to_base: [16 numbers] # optional, default identity
+//   robot: ur5e                        # optional: the arm (ur5e, ur10e, irb4600-60-2.05); with it,
+//                                      #   deflash run plans the process, checks reach and writes the program
+//   tool:                              # with robot: required
+//     T_flange_to_tcp: [16 numbers]    #   the TCP (wheel contact point, z into the part) in the flange frame, mm
+//     wheel_radius_mm: 25              #   > 0
+//     mass_kg: 3                       #   optional, > 0 (default 3)
+//   fixture:                           # optional: a box the part sits on (read; not yet collision-checked)
+//     T_fixture_to_base: [16 numbers]  #   the box's centre frame in the base frame, mm
+//     size_mm: [x, y, z]               #   > 0
+// The robot base pose in the scanner frame is inverse(T_scan_to_base).
 #include <filesystem>
+#include <optional>
 #include <string>
 
 #include <Eigen/Core>
 
 namespace deflash::robot {
 
+struct CellTool {
+  Eigen::Matrix4d T_flange_to_tcp = Eigen::Matrix4d::Identity();  // TCP frame in the flange frame, mm
+  double wheel_radius_mm = 25;
+  double mass_kg = 3;
+};
+
+struct Fixture {
+  Eigen::Matrix4d T_fixture_to_base = Eigen::Matrix4d::Identity();  // box centre frame -> base frame, mm
+  Eigen::Vector3d size_mm = Eigen::Vector3d::Zero();
+};
+
 struct Calibration {
   std::string id;                                                   // e.g. "cell-3 2026-11-02"
   Eigen::Matrix4d T_scan_to_base = Eigen::Matrix4d::Identity();     // scanner frame -> robot base frame, mm
   Eigen::Matrix4d T_workobject_to_base = Eigen::Matrix4d::Identity();  // work object frame -> base frame, mm
+  std::string robot_model;            // empty: no robot named (only the plain RAPID module is written)
+  CellTool tool;                      // meaningful with robot_model
+  std::optional<Fixture> fixture;
 };
 
 // Largest |R^T R - I| entry (and |det R - 1|) accepted for the rotation part of a rigid transform. Tight
