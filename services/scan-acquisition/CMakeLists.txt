@@ -1,7 +1,7 @@
 # The stage's work as a library (unit-tested in tests/service), and a thin main() over it.
 add_library(deflash_scan_acquisition STATIC acquisition.cpp)
 target_include_directories(deflash_scan_acquisition PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(deflash_scan_acquisition PUBLIC deflash::service PRIVATE deflash::codec deflash::io)
+target_link_libraries(deflash_scan_acquisition PUBLIC deflash::service deflash::io PRIVATE deflash::codec)
 deflash_warnings(deflash_scan_acquisition)
 
 add_executable(deflash-scan-acquisition main.cpp)

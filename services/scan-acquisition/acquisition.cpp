@@ -14,6 +14,7 @@
 #include "deflash/core/error.hpp"
 #include "deflash/core/format.hpp"
 #include "deflash/dds/fields.hpp"
+#include "deflash/io/data_roots.hpp"
 #include "deflash/io/file_format.hpp"
 #include "deflash/io/point_cloud_io.hpp"
 #include "deflash/pipeline/pipeline.hpp"
@@ -40,38 +41,6 @@ struct Request {
   std::string scan_location;
   std::string reference_location;
 };
-
-// `location` as a file inside one of the data roots (symbolic links resolved), else Error. Relative locations
-// are looked up in each root in turn.
-fs::path resolve_inside(const std::string& location, const std::vector<fs::path>& roots, const std::string& what) {
-  require(!location.empty(), what + ": no file named");
-  require(!roots.empty(), what + " '" + location + "': no data roots are configured, so no file may be read");
-  fs::path candidate(location);
-  if (candidate.is_relative()) {
-    for (const fs::path& root : roots) {
-      if (fs::exists(root / candidate)) {
-        candidate = root / candidate;
-        break;
-      }
-    }
-    if (candidate.is_relative()) candidate = roots.front() / candidate;
-  }
-  std::error_code error;
-  const fs::path resolved = fs::weakly_canonical(candidate, error);
-  require(!error, what + " '" + location + "': " + error.message());
-  std::string root_list;
-  for (const fs::path& root : roots) {
-    const fs::path canonical_root = fs::weakly_canonical(root, error);
-    if (error) continue;
-    const fs::path relative = resolved.lexically_relative(canonical_root);
-    if (!relative.empty() && *relative.begin() != "..") {
-      require(fs::is_regular_file(resolved), what + " '" + location + "' does not exist (looked at " + resolved.string() + ")");
-      return resolved;
-    }
-    root_list += (root_list.empty() ? "" : ", ") + canonical_root.string();
-  }
-  throw Error(what + " '" + location + "' is outside the data roots (" + root_list + "): refused");
-}
 
 std::string content_digest(const fs::path& file) {
   std::ifstream in(file, std::ios::binary);
@@ -138,10 +107,11 @@ class Acquisition final : public StageHandler {
 
     const auto load_start = Clock::now();
     const fs::path reference_file = reference_file_of(request);
-    const fs::path scan_file = scan_file_of(request);
+    const io::FileInside scan_input = scan_file_of(request);
+    const fs::path& scan_file = scan_input.path();
     progress(0.2f, "reading " + scan_file.string());
     const Model& model = model_for(job.part_number, reference_file);
-    AcquiredScan acquired = read_scan(scan_file);
+    AcquiredScan acquired = read_scan(scan_input);
     PointCloud& scan = acquired.cloud;
     const std::size_t points_read = acquired.points_read;
     const std::size_t removed = acquired.points_removed;
@@ -179,8 +149,8 @@ class Acquisition final : public StageHandler {
     return {true, summary, publish};
   }
 
-  fs::path scan_file_of(const Request& request) {
-    if (!request.scan_location.empty()) return resolve_inside(request.scan_location, options_.data_roots, "scan file");
+  io::FileInside scan_file_of(const Request& request) {
+    if (!request.scan_location.empty()) return io::open_inside(request.scan_location, options_.data_roots, "scan file");
     require(!options_.hot_folder.empty(),
             "the job names no scan file and no hot folder is configured (acquisition.hot_folder)");
     // The scanner drops <job id>.pcd or .ply into the hot folder; a file still being written is taken only
@@ -195,7 +165,7 @@ class Acquisition final : public StageHandler {
         if (error) continue;
         stable = size == last_size && size > 0 ? stable + 1 : 0;
         last_size = size;
-        if (stable >= 2) return resolve_inside(file.string(), with_hot_folder(), "scan file");
+        if (stable >= 2) return io::open_inside(file.string(), with_hot_folder(), "scan file");
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(100));
     }
@@ -211,7 +181,7 @@ class Acquisition final : public StageHandler {
 
   fs::path reference_file_of(const Request& request) {
     if (!request.reference_location.empty())
-      return resolve_inside(request.reference_location, options_.data_roots, "reference file");
+      return io::resolve_inside(request.reference_location, options_.data_roots, "reference file");
     const std::string& part = request.job.part_number;
     require(valid_part_number(part), "part number '" + part + "' is not a valid model name (letters, digits, - _ .)");
     require(!options_.model_library.empty(),
@@ -275,10 +245,21 @@ bool valid_part_number(const std::string& part) {
   });
 }
 
-AcquiredScan read_scan(const fs::path& file) {
+AcquiredScan read_scan(const io::FileInside& file) {
+  // Read through the descriptor that was checked (io::open_inside), by the format of the checked name;
+  // errors name that file, not /proc/self/fd.
+  const io::FileFormat format = io::point_cloud_format(file.path());
+  const fs::path through = file.descriptor_path();
+  io::ReadResult read;
+  try {
+    read = format == io::FileFormat::Ply ? io::read_ply(through) : io::read_pcd(through);
+  } catch (const Error& e) {
+    std::string message = e.what();
+    if (message.rfind(through.string(), 0) == 0) message.replace(0, through.string().size(), file.path().string());
+    throw Error(message);
+  }
   // The reader leaves out the points with a NaN or Inf coordinate and counts them: that count is the filter's.
   // (pipeline::load_scan reads the same way but keeps no count.)
-  io::ReadResult read = io::read_point_cloud(file);
   AcquiredScan scan;
   scan.cloud = std::move(read.cloud);
   scan.cloud.frame_id = "scan";

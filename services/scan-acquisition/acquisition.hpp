@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "deflash/core/point_cloud.hpp"
+#include "deflash/io/data_roots.hpp"
 #include "deflash/pipeline/options.hpp"
 #include "deflash/service/service_main.hpp"
 
@@ -33,14 +34,16 @@ struct AcquisitionFlags {
 // exist). Throws Error naming the setting.
 AcquisitionOptions read_acquisition_options(pipeline::YamlSection& section, const AcquisitionFlags& flags);
 
-// A scan as read for a job: its points (frame "scan"), how many points the file had, and how many of those
-// were left out for a NaN or Inf coordinate (the reader drops them; the count goes on the bus).
+// A scan as read for a job, through the descriptor the data-root check opened: its points (frame "scan"),
+// how many points the file had, and how many of those were left out for a NaN or Inf coordinate (the reader
+// drops them; the count goes on the bus). Reference models are read by their resolved path (the pipeline's
+// reader takes a path): for them the check is io::resolve_inside's, without the descriptor guarantee.
 struct AcquiredScan {
   PointCloud cloud;
   std::size_t points_read = 0;
   std::size_t points_removed = 0;
 };
-AcquiredScan read_scan(const std::filesystem::path& file);
+AcquiredScan read_scan(const io::FileInside& file);
 
 // Whether `part` may name a model file in the library: 1..64 letters, digits, '-', '_' or '.', not "." or "..".
 bool valid_part_number(const std::string& part);

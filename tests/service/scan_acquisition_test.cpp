@@ -6,6 +6,7 @@
 #include <string>
 
 #include "acquisition.hpp"
+#include "deflash/core/error.hpp"
 #include "scratch_dir.hpp"
 
 namespace deflash::acquisition {
@@ -23,18 +24,30 @@ TEST(ScanAcquisition, CountsThePointsTheReaderDroppedForNonFiniteCoordinates) {
   testing::ScratchDir dir;
   const auto file = dir.file("scan.ply");
   write_ascii_ply(file, {"0 0 0", "nan 1 2", "1 0 0", "0 inf 0", "0 1 0", "-inf 0 nan"});
-  const AcquiredScan scan = read_scan(file);
+  const AcquiredScan scan = read_scan(io::open_inside(file.string(), {dir.path()}, "scan file"));
   EXPECT_EQ(scan.cloud.size(), 3u);
   EXPECT_EQ(scan.points_removed, 3u);
   EXPECT_EQ(scan.points_read, 6u);
   EXPECT_EQ(scan.cloud.frame_id, "scan");
 }
 
+TEST(ScanAcquisition, AnUnreadableScanIsNamedByItsPathNotItsDescriptor) {
+  testing::ScratchDir dir;
+  const auto file = dir.file("scan.ply");
+  std::ofstream(file) << "ply\nformat ascii 1.0\nelement vertex 5\n";
+  try {
+    read_scan(io::open_inside(file.string(), {dir.path()}, "scan file"));
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_EQ(std::string(e.what()).rfind(std::filesystem::canonical(file).string() + ":", 0), 0u) << e.what();
+  }
+}
+
 TEST(ScanAcquisition, ReportsNothingRemovedForAFiniteScan) {
   testing::ScratchDir dir;
   const auto file = dir.file("scan.ply");
   write_ascii_ply(file, {"0 0 0", "1 0 0", "0 1 0"});
-  const AcquiredScan scan = read_scan(file);
+  const AcquiredScan scan = read_scan(io::open_inside(file.string(), {dir.path()}, "scan file"));
   EXPECT_EQ(scan.cloud.size(), 3u);
   EXPECT_EQ(scan.points_removed, 0u);
   EXPECT_EQ(scan.points_read, 3u);
