@@ -1,0 +1,57 @@
+#pragma once
+// A grinding job for one cell: the process plan of a tool path, the reach check of every move with the
+// cell's robot, tool and base pose, and - only when every pose is reachable - the program in the cell's
+// language. plan.json (deflash.plan/1, docs/process.md) and reach.png describe it.
+//
+// Frames: the tool path and the plan in the scan frame; reach in the robot base frame
+// (calibration.T_scan_to_base, flange = TCP * inverse(tool.T_flange_to_tcp)); programs in the work object
+// (rapid, krl) or the base frame (urscript).
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "deflash/kinematics/reach.hpp"
+#include "deflash/process/plan.hpp"
+#include "deflash/process/programs.hpp"
+#include "deflash/robot/calibration.hpp"
+
+namespace deflash::process {
+
+struct CellOptions {
+  ProcessOptions process;            // wheel_radius_mm is taken from the calibration's tool
+  kinematics::ReachOptions reach;
+  ProgramFormat format = ProgramFormat::rapid;
+};
+
+struct CellJob {
+  ProcessPlan plan;                  // scan frame
+  kinematics::ReachResult reach;     // one segment per plan move
+  std::vector<ProgramFile> programs; // empty unless reach.ok
+  std::string robot_model;
+  ProgramFormat format = ProgramFormat::rapid;
+  std::vector<std::vector<Eigen::Vector3d>> tcp_base_mm;  // per move, the TCP positions in the base frame
+};
+
+// The flash height at each waypoint of path: the largest of the contour points (points_scan, heights_mm)
+// whose nearest waypoint it is, within max_distance_mm (farther points are ignored). s at waypoints.
+FlashProfile profile_at_waypoints(const robot::ToolPath& path, const std::vector<Eigen::Vector3d>& points_scan,
+                                  const std::vector<double>& heights_mm, double max_distance_mm = 10);
+
+// Throws Error for a calibration without a robot, an unknown model, a program format for another brand
+// (rapid needs an ABB arm, urscript a Universal Robots one, krl a KUKA one) and invalid options; an
+// unreachable pose is no exception: reach.ok is false, reach.reason says why, and no program is made.
+CellJob plan_cell_job(const robot::ToolPath& path_scan, const FlashProfile& profile,
+                      const robot::Calibration& calibration, const CellOptions& options, const std::string& job_id,
+                      const std::string& part);
+
+// deflash.plan/1 as JSON text (2-space indent, '\n' at the end).
+std::string plan_json(const CellJob& job, const robot::Calibration& calibration, const std::string& job_id,
+                      const std::string& part);
+
+// Top view (base x right, y up) of the TCP path, contact moves thick and coloured by the reach margin
+// (red 0 deg .. green >= 30 deg), air moves thin grey, the failed pose circled. PNG bytes.
+std::vector<std::uint8_t> reach_png(const CellJob& job);
+
+}  // namespace deflash::process
