@@ -12,7 +12,9 @@
 
 #include "deflash/codec/draco_codec.hpp"
 #include "deflash/core/error.hpp"
+#include "deflash/core/fnv1a.hpp"
 #include "deflash/core/format.hpp"
+#include "deflash/core/stopwatch.hpp"
 #include "deflash/dds/fields.hpp"
 #include "deflash/io/data_roots.hpp"
 #include "deflash/io/file_format.hpp"
@@ -30,8 +32,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double ms_since(Clock::time_point start) { return std::chrono::duration<double, std::milli>(Clock::now() - start).count(); }
-
 // What the hot folder and the model library are searched for, in this order.
 constexpr io::FileFormat kScanFormats[] = {io::FileFormat::Pcd, io::FileFormat::Ply};
 constexpr io::FileFormat kModelFormats[] = {io::FileFormat::Stl, io::FileFormat::Ply, io::FileFormat::Pcd};
@@ -45,14 +45,14 @@ struct Request {
 std::string content_digest(const fs::path& file) {
   std::ifstream in(file, std::ios::binary);
   require(bool(in), file.string() + ": cannot open");
-  std::uint64_t h = 0xcbf29ce484222325ull;  // FNV-1a 64
+  Fnv1a64 hash;
   std::vector<char> buffer(1 << 20);
   while (in) {
     in.read(buffer.data(), std::streamsize(buffer.size()));
-    for (std::streamsize i = 0; i < in.gcount(); ++i) h = (h ^ static_cast<unsigned char>(buffer[std::size_t(i)])) * 0x100000001b3ull;
+    hash.add(buffer.data(), std::size_t(in.gcount()));
   }
   char hex[17];
-  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
+  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(hash.value()));
   return hex;
 }
 

@@ -34,6 +34,12 @@ std::vector<std::string> owners(const std::string& job_id, const std::optional<S
 
 TEST(Rendezvous, NoWorkersNoOwner) { EXPECT_EQ(rendezvous_owner("job", {}), ""); }
 
+// Pinned: every instance of every version must rank workers the same way, or two would own a job.
+TEST(Rendezvous, ScoresAreStable) {
+  EXPECT_EQ(rendezvous_score("job-1", "seg-a"), 0xcdc2c77a30847d2eull);
+  EXPECT_EQ(rendezvous_score("20261219-0001", "registration-host-1234"), 0xb906caf373c22e6dull);
+}
+
 TEST(Rendezvous, TheOwnerDoesNotDependOnTheMembersOrder) {
   for (int i = 0; i < 50; ++i) {
     const std::string job = "job-" + std::to_string(i);

@@ -19,6 +19,12 @@ PointAttribute* PointCloud::find_attribute(const std::string& name) {
   return nullptr;
 }
 
+std::vector<std::int32_t> point_index_by_cell(const PointCloud& cloud) {
+  std::vector<std::int32_t> point_at(cloud.grid.cell_count(), kNoPoint);
+  for (std::size_t i = 0; i < cloud.grid.cell.size(); ++i) point_at[cloud.grid.cell[i]] = static_cast<std::int32_t>(i);
+  return point_at;
+}
+
 Bounds3f bounds(const PointCloud& cloud) {
   require(!cloud.empty(), "bounds of an empty point cloud");
   Bounds3f b{cloud.points.front(), cloud.points.front()};

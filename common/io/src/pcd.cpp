@@ -499,17 +499,12 @@ std::string pcd_bytes(const PointCloud& cloud, PcdFormat format, const std::stri
                    : format == PcdFormat::Binary ? "DATA binary"
                                                  : "DATA binary_compressed");
 
-  // Cell c holds point point_of_cell[c], or nothing: the PCD convention stores NaN there.
-  constexpr std::size_t no_point = std::numeric_limits<std::size_t>::max();
-  std::vector<std::size_t> point_of_cell;
-  if (organized) {
-    point_of_cell.assign(cells, no_point);
-    for (std::size_t i = 0; i < cloud.size(); ++i) point_of_cell[cloud.grid.cell[i]] = i;
-  }
+  // Cell c holds point point_of_cell[c], or nothing (kNoPoint): the PCD convention stores NaN there.
+  const std::vector<std::int32_t> point_of_cell = organized ? point_index_by_cell(cloud) : std::vector<std::int32_t>();
   const float nan = std::numeric_limits<float>::quiet_NaN();
   auto value = [&](std::size_t cell, std::size_t field) {
-    const std::size_t point = organized ? point_of_cell[cell] : cell;
-    if (point == no_point) return nan;
+    if (organized && point_of_cell[cell] == kNoPoint) return nan;
+    const std::size_t point = organized ? std::size_t(point_of_cell[cell]) : cell;
     if (field < 3) {
       const Point3f& p = cloud.points[point];
       return field == 0 ? p.x : field == 1 ? p.y : p.z;

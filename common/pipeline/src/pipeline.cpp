@@ -6,6 +6,7 @@
 
 #include "deflash/core/error.hpp"
 #include "deflash/core/format.hpp"
+#include "deflash/core/stopwatch.hpp"
 #include "deflash/geometry/geometry.hpp"
 #include "deflash/geometry/kd_tree.hpp"
 #include "deflash/io/file_format.hpp"
@@ -29,10 +30,6 @@ class ReferenceModel {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-double ms_since(Clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-}
 
 Eigen::Vector3d bounds_centre(const std::vector<Point3f>& points) {
   Eigen::Vector3d lo = geometry::to_eigen(points.front()), hi = lo;

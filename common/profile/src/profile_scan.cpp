@@ -14,6 +14,7 @@
 
 #include "deflash/core/error.hpp"
 #include "deflash/core/format.hpp"
+#include "deflash/core/median.hpp"
 #include "deflash/io/file.hpp"
 #include "deflash/io/point_cloud_io.hpp"
 #include "height_grid.hpp"
@@ -224,37 +225,29 @@ PointCloud cloud_from_grid(const detail::HeightGrid& grid, double x_pitch_mm, do
   return cloud;
 }
 
-double median(std::vector<double> values) {
-  if (values.empty()) return 0;
-  const auto middle = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
-  std::nth_element(values.begin(), middle, values.end());
-  return *middle;
-}
-
 // Median spacing of neighbouring present cells, in the x-y plane (z is the measured height, not the
-// pitch), along rows (column_step 1) or columns (column_step 0); 0 when no two neighbours are present.
+// pitch), along rows or down columns; 0 when no two neighbours are present.
 double median_spacing_mm(const PointCloud& cloud, bool along_rows) {
   const Grid& grid = cloud.grid;
-  std::vector<std::int64_t> index_of_cell(grid.cell_count(), -1);
-  for (std::size_t i = 0; i < cloud.size(); ++i) index_of_cell[grid.cell[i]] = static_cast<std::int64_t>(i);
+  const std::vector<std::int32_t> index_of_cell = point_index_by_cell(cloud);
   std::vector<double> spacing;
   for (std::size_t i = 0; i < cloud.size(); ++i) {
     const std::size_t cell = grid.cell[i];
     std::size_t next = 0;
     if (along_rows) {
-      if ((cell % grid.width) + 1 >= grid.width) continue;
+      if (grid.column_of(cell) + 1 >= grid.width) continue;
       next = cell + 1;
     } else {
-      if (cell / grid.width + 1 >= grid.height) continue;
+      if (grid.row_of(cell) + 1 >= grid.height) continue;
       next = cell + grid.width;
     }
-    const std::int64_t j = index_of_cell[next];
-    if (j < 0) continue;
+    const std::int32_t j = index_of_cell[next];
+    if (j == kNoPoint) continue;
     const Point3f& a = cloud.points[i];
     const Point3f& b = cloud.points[static_cast<std::size_t>(j)];
     spacing.push_back(std::hypot(double(b.x) - a.x, double(b.y) - a.y));
   }
-  return median(std::move(spacing));
+  return median_of(std::move(spacing));
 }
 
 // y pitch from scan speed / profile rate when it is not given.
@@ -295,7 +288,7 @@ void check_dimensions(const Descriptor& descriptor, const Grid& grid, const std:
 
 std::vector<std::uint32_t> find_empty_profiles(const PointCloud& cloud) {
   std::vector<std::uint8_t> has_point(cloud.grid.height, 0);
-  for (const std::uint32_t cell : cloud.grid.cell) has_point[cell / cloud.grid.width] = 1;
+  for (const std::uint32_t cell : cloud.grid.cell) has_point[cloud.grid.row_of(cell)] = 1;
   std::vector<std::uint32_t> empty;
   for (std::uint32_t row = 0; row < cloud.grid.height; ++row)
     if (!has_point[row]) empty.push_back(row);
@@ -393,11 +386,11 @@ detail::HeightGrid height_grid_of(const ProfileScan& scan, const ScanMetadata& m
   if (cloud.empty()) return grid;
   // The origin from the first point: the grid has no other anchor.
   const std::uint32_t first = cloud.grid.cell.front();
-  placement.x_origin_mm = double(cloud.points.front().x) - (first % grid.width) * metadata.x_pitch_mm;
-  placement.y_origin_mm = double(cloud.points.front().y) - (first / grid.width) * metadata.y_pitch_mm;
+  placement.x_origin_mm = double(cloud.points.front().x) - cloud.grid.column_of(first) * metadata.x_pitch_mm;
+  placement.y_origin_mm = double(cloud.points.front().y) - cloud.grid.row_of(first) * metadata.y_pitch_mm;
   for (std::size_t i = 0; i < cloud.size(); ++i) {
     const std::uint32_t cell = cloud.grid.cell[i];
-    const std::uint32_t row = cell / grid.width, column = cell % grid.width;
+    const std::uint32_t row = cloud.grid.row_of(cell), column = cloud.grid.column_of(cell);
     const double x_mm = placement.x_origin_mm + column * metadata.x_pitch_mm;
     const double y_mm = placement.y_origin_mm + row * metadata.y_pitch_mm;
     const Point3f& p = cloud.points[i];

@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "deflash/core/error.hpp"
+#include "deflash/core/median.hpp"
 #include "numbers.hpp"
 #include "deflash/geometry/parallel.hpp"
 #include "deflash/registration/registration.hpp"
@@ -14,7 +15,6 @@ namespace deflash::seams {
 namespace {
 
 using detail::format;
-using detail::median_of;
 
 using geometry::to_eigen;
 using geometry::to_point;

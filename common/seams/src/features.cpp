@@ -11,6 +11,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "deflash/core/error.hpp"
+#include "deflash/core/median.hpp"
 #include "numbers.hpp"
 #include "deflash/geometry/geometry.hpp"
 #include "deflash/geometry/kd_tree.hpp"
@@ -20,32 +21,39 @@ namespace deflash::seams {
 namespace {
 
 using detail::format;
-using detail::median_of;
 
 using geometry::to_eigen;
 using Vec3 = Eigen::Vector3d;
-constexpr std::int32_t kMissing = -1;
+constexpr std::int32_t kMissing = kNoPoint;
 // Grid neighbourhood of the grouping and the geodesic ordering: three cells either way, so that up to two
 // lost profiles (or dropped points) in a row inside a feature do not cut it in two.
 constexpr int kReach = 3;
 
 // The grid as a dense image of point indices.
 struct GridIndex {
+  Grid shape;                          // the scan's width and height (its cells are in the scan)
   int width = 0, height = 0;
   std::vector<std::int32_t> point_at;  // per cell, kMissing where the scan has no point
   double row_spacing_mm = 0;           // median distance between neighbours along a profile
   double column_spacing_mm = 0;        // ... and between profiles
+
+  int row_of(std::size_t cell) const { return int(shape.row_of(cell)); }
+  int column_of(std::size_t cell) const { return int(shape.column_of(cell)); }
+  std::int32_t point_at_cell(int row, int column) const {
+    return point_at[shape.cell_at(std::size_t(row), std::size_t(column))];
+  }
 };
 
 GridIndex index_grid(const PointCloud& scan) {
   GridIndex grid;
+  grid.shape.width = scan.grid.width;
+  grid.shape.height = scan.grid.height;
   grid.width = int(scan.grid.width);
   grid.height = int(scan.grid.height);
-  grid.point_at.assign(scan.grid.cell_count(), kMissing);
-  for (std::size_t i = 0; i < scan.size(); ++i) grid.point_at[scan.grid.cell[i]] = std::int32_t(i);
+  grid.point_at = point_index_by_cell(scan);
   // Spacing to the next present cell along a row and down a column (a few cells on, over dropouts and
   // lost profiles), per cell stepped over.
-  auto at = [&](int row, int column) { return grid.point_at[std::size_t(row) * std::size_t(grid.width) + std::size_t(column)]; };
+  auto at = [&](int row, int column) { return grid.point_at_cell(row, column); };
   std::vector<double> along, across;
   const int step = std::max(1, grid.height / 50);
   for (int row = 0; row < grid.height; row += step)
@@ -93,12 +101,12 @@ std::vector<std::vector<std::uint32_t>> raised_pieces(const GridIndex& grid, con
       const std::size_t cell = stack.back();
       stack.pop_back();
       piece.push_back(std::uint32_t(grid.point_at[cell]));
-      const int row = int(cell / std::size_t(grid.width)), column = int(cell % std::size_t(grid.width));
+      const int row = grid.row_of(cell), column = grid.column_of(cell);
       for (int dr = -kReach; dr <= kReach; ++dr)
         for (int dc = -kReach; dc <= kReach; ++dc) {
           const int r = row + dr, c = column + dc;
           if (r < 0 || c < 0 || r >= grid.height || c >= grid.width) continue;
-          const std::size_t next = std::size_t(r) * std::size_t(grid.width) + std::size_t(c);
+          const std::size_t next = grid.shape.cell_at(std::size_t(r), std::size_t(c));
           if (raised[next]) {
             raised[next] = 0;
             stack.push_back(next);
@@ -127,13 +135,13 @@ std::vector<double> geodesic_from(const PointCloud& scan, const GridIndex& grid,
     queue.pop();
     if (d > distance[k]) continue;
     const std::uint32_t cell = scan.grid.cell[piece[k]];
-    const int row = int(cell / std::uint32_t(grid.width)), column = int(cell % std::uint32_t(grid.width));
+    const int row = grid.row_of(cell), column = grid.column_of(cell);
     const Vec3 p = to_eigen(scan.points[piece[k]]);
     for (int dr = -kReach; dr <= kReach; ++dr)
       for (int dc = -kReach; dc <= kReach; ++dc) {
         const int r = row + dr, c = column + dc;
         if ((dr == 0 && dc == 0) || r < 0 || c < 0 || r >= grid.height || c >= grid.width) continue;
-        const std::int32_t next = local[std::size_t(r) * std::size_t(grid.width) + std::size_t(c)];
+        const std::int32_t next = local[grid.shape.cell_at(std::size_t(r), std::size_t(c))];
         if (next == kMissing) continue;
         const double candidate = d + (to_eigen(scan.points[piece[std::size_t(next)]]) - p).norm();
         if (candidate < distance[std::size_t(next)]) {
@@ -202,7 +210,7 @@ Neighbourhood neighbourhood_of(const PointCloud& scan, const GridIndex& grid, co
                                double reach_mm) {
   int row0 = grid.height, row1 = -1, column0 = grid.width, column1 = -1;
   for (std::uint32_t i : piece) {
-    const int row = int(scan.grid.cell[i] / std::uint32_t(grid.width)), column = int(scan.grid.cell[i] % std::uint32_t(grid.width));
+    const int row = grid.row_of(scan.grid.cell[i]), column = grid.column_of(scan.grid.cell[i]);
     row0 = std::min(row0, row), row1 = std::max(row1, row), column0 = std::min(column0, column), column1 = std::max(column1, column);
   }
   const int reach_rows = std::min(grid.height, int(std::ceil(reach_mm / grid.column_spacing_mm)));
@@ -211,7 +219,7 @@ Neighbourhood neighbourhood_of(const PointCloud& scan, const GridIndex& grid, co
   column0 = std::max(0, column0 - reach_columns), column1 = std::min(grid.width - 1, column1 + reach_columns);
   cv::Mat mask = cv::Mat::zeros(row1 - row0 + 1, column1 - column0 + 1, CV_8UC1);
   for (std::uint32_t i : piece) {
-    const int row = int(scan.grid.cell[i] / std::uint32_t(grid.width)), column = int(scan.grid.cell[i] % std::uint32_t(grid.width));
+    const int row = grid.row_of(scan.grid.cell[i]), column = grid.column_of(scan.grid.cell[i]);
     mask.at<std::uint8_t>(row - row0, column - column0) = 255;
   }
   cv::Mat dilated;
@@ -220,7 +228,7 @@ Neighbourhood neighbourhood_of(const PointCloud& scan, const GridIndex& grid, co
   for (int r = 0; r < dilated.rows; ++r)
     for (int c = 0; c < dilated.cols; ++c) {
       if (!dilated.at<std::uint8_t>(r, c)) continue;
-      const std::int32_t i = grid.point_at[std::size_t(r + row0) * std::size_t(grid.width) + std::size_t(c + column0)];
+      const std::int32_t i = grid.point_at_cell(r + row0, c + column0);
       if (i == kMissing) continue;
       hood.points.push_back(std::uint32_t(i));
     }

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "deflash/core/error.hpp"
+#include "deflash/core/stopwatch.hpp"
 #include "deflash/pathfit/iges.hpp"
 #include "deflash/segmentation/height_map.hpp"
 
@@ -16,8 +17,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 using nlohmann::json;
-
-double ms_since(Clock::time_point start) { return std::chrono::duration<double, std::milli>(Clock::now() - start).count(); }
 
 // Rounded for the report: 1 µm is far below what a profile scanner resolves, and keeps the file readable.
 double mm(double value) { return std::round(value * 1e4) / 1e4; }

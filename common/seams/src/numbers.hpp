@@ -1,9 +1,7 @@
 #pragma once
-// Small helpers the seam steps share: numbers in messages, medians.
-#include <algorithm>
+// Small helpers the seam steps share: numbers in messages (medians: deflash/core/median.hpp).
 #include <cstdio>
 #include <string>
-#include <vector>
 
 namespace deflash::seams::detail {
 
@@ -12,14 +10,6 @@ inline std::string format(const char* pattern, double value) {
   char text[64];
   std::snprintf(text, sizeof text, pattern, value);
   return text;
-}
-
-// The median (upper one for an even count); 0 for none.
-inline double median_of(std::vector<double> values) {
-  if (values.empty()) return 0;
-  const auto middle = values.begin() + std::ptrdiff_t(values.size() / 2);
-  std::nth_element(values.begin(), middle, values.end());
-  return *middle;
 }
 
 }  // namespace deflash::seams::detail

@@ -29,8 +29,7 @@ constexpr int kMaxGapCells = 3;
 // 4-connected pieces of the cells outside every footprint (missing cells included), as lists of points.
 std::vector<std::vector<std::uint32_t>> free_pieces(const PointCloud& scan, const std::vector<int>& footprint) {
   const std::size_t width = scan.grid.width, height = scan.grid.height;
-  std::vector<std::int32_t> point_at(scan.grid.cell_count(), -1);
-  for (std::size_t i = 0; i < scan.size(); ++i) point_at[scan.grid.cell[i]] = std::int32_t(i);
+  const std::vector<std::int32_t> point_at = point_index_by_cell(scan);
   cv::Mat covered = cv::Mat::zeros(int(height), int(width), CV_8UC1);
   for (std::size_t i = 0; i < scan.size(); ++i)
     if (footprint[i] != 0) covered.data[scan.grid.cell[i]] = 255;
@@ -51,7 +50,7 @@ std::vector<std::vector<std::uint32_t>> free_pieces(const PointCloud& scan, cons
       const std::size_t cell = stack.back();
       stack.pop_back();
       if (point_at[cell] >= 0) piece.push_back(std::uint32_t(point_at[cell]));
-      const std::size_t row = cell / width, column = cell % width;
+      const std::size_t row = scan.grid.row_of(cell), column = scan.grid.column_of(cell);
       const std::size_t next[4] = {column > 0 ? cell - 1 : cell, column + 1 < width ? cell + 1 : cell,
                                    row > 0 ? cell - width : cell, row + 1 < height ? cell + width : cell};
       for (std::size_t n : next)

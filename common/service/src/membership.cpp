@@ -4,6 +4,7 @@
 
 #include <algorithm>
 
+#include "deflash/core/fnv1a.hpp"
 #include "deflash/dds/fields.hpp"
 #include "deflash/service/log.hpp"
 
@@ -11,12 +12,11 @@ namespace deflash::service {
 
 std::uint64_t rendezvous_score(const std::string& job_id, const std::string& worker_id) {
   // FNV-1a over "job \0 worker", then a 64-bit finalizer (splitmix64) so that similar names spread out.
-  std::uint64_t h = 0xcbf29ce484222325ull;
-  auto mix = [&h](unsigned char c) { h = (h ^ c) * 0x100000001b3ull; };
-  for (unsigned char c : job_id) mix(c);
-  mix(0);
-  for (unsigned char c : worker_id) mix(c);
-  h += 0x9e3779b97f4a7c15ull;
+  Fnv1a64 fnv;
+  fnv.add(job_id);
+  fnv.add(static_cast<unsigned char>(0));
+  fnv.add(worker_id);
+  std::uint64_t h = fnv.value() + 0x9e3779b97f4a7c15ull;
   h = (h ^ (h >> 30)) * 0xbf58476d1ce4e5b9ull;
   h = (h ^ (h >> 27)) * 0x94d049bb133111ebull;
   return h ^ (h >> 31);
@@ -35,9 +35,6 @@ std::string rendezvous_owner(const std::string& job_id, const std::vector<std::s
   }
   return owner;
 }
-
-namespace {
-}  // namespace
 
 Membership::Membership(const dds::Participant& participant, std::string worker_id, deflash_bus_Stage stage,
                        const MembershipOptions& options)

@@ -4,6 +4,7 @@
 #include <thread>
 
 #include "deflash/core/error.hpp"
+#include "deflash/core/stopwatch.hpp"
 #include "deflash/dds/fields.hpp"
 #include "deflash/service/messages.hpp"
 
@@ -75,7 +76,7 @@ pipeline::ReferenceHandle ReferenceCache::get(const std::string& model_id, const
   const auto start = std::chrono::steady_clock::now();
   pipeline::ReferenceHandle model = pipeline::make_reference(received.data, options);
   log_.info("", "prepared reference model " + model_id + " in " +
-                    std::to_string(int(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count())) +
+                    std::to_string(int(ms_since(start))) +
                     " ms");
   prepared_.put(key, model);
   return model;

@@ -4,6 +4,7 @@
 #include <exception>
 #include <thread>
 
+#include "deflash/core/stopwatch.hpp"
 #include "deflash/service/ownership.hpp"
 
 namespace deflash::service {
@@ -105,7 +106,7 @@ class StageLoop {
     log_.info(job_id, "started");
     const Clock::time_point start = Clock::now();
     Outcome outcome = process(job_id);
-    const double ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+    const double ms = ms_since(start);
 
     statuses_.refresh();
     const auto status = statuses_.latest(job_id);

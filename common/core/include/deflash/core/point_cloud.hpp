@@ -5,7 +5,7 @@
 // NaN/Inf points (and count them) before a cloud is built, so no algorithm ever meets one.
 //
 // Organized clouds (laser-profile grids, structured-light images) keep their grid: grid_width x
-// grid_height cells, and grid_cell[i] is the row-major cell (row * grid_width + column) of points[i].
+// grid.height cells, and grid.cell[i] is the row-major cell (row * grid.width + column) of points[i].
 // Missing cells (no return, dropped NaN) simply have no point. An unordered cloud has an empty grid.
 #include <cstddef>
 #include <cstdint>
@@ -34,7 +34,14 @@ struct Grid {
 
   bool empty() const { return width == 0 || height == 0; }
   std::size_t cell_count() const { return std::size_t(width) * height; }
+  // A cell's row and column, and the cell of a row and column (row-major).
+  std::uint32_t row_of(std::size_t cell_index) const { return static_cast<std::uint32_t>(cell_index / width); }
+  std::uint32_t column_of(std::size_t cell_index) const { return static_cast<std::uint32_t>(cell_index % width); }
+  std::size_t cell_at(std::size_t row, std::size_t column) const { return row * width + column; }
 };
+
+// What point_index_by_cell gives a cell without a point.
+constexpr std::int32_t kNoPoint = -1;
 
 struct Bounds3f {
   Point3f min, max;
@@ -53,6 +60,9 @@ struct PointCloud {
   const PointAttribute* find_attribute(const std::string& name) const;
   PointAttribute* find_attribute(const std::string& name);
 };
+
+// Per cell of an organized cloud's grid, the index of its point or kNoPoint (size grid.cell_count()).
+std::vector<std::int32_t> point_index_by_cell(const PointCloud& cloud);
 
 // Axis-aligned bounds of the points; throws Error for an empty cloud.
 Bounds3f bounds(const PointCloud& cloud);
