@@ -6,7 +6,7 @@ reference:
   part_axis: [0, 0, 1]        # the part's axis in the reference (CAD) frame: the body is projected along it
   mesh_sample_points: 200000  # a mesh reference is sampled into this many points for registration
   mesh_sample_seed: 1
-  normal_neighbours: 12       # a point reference without nx/ny/nz gets PCA normals from this many neighbours
+  normal_neighbours: 12       # 3..32; a point reference without nx/ny/nz: PCA planes of this many neighbours, edge-aware (the flattest nearby plane through each point), oriented outward
 
 registration:
   sampling:
@@ -81,6 +81,7 @@ lift:
   plane_prior_points: 1.0
   root_height: fin_midplane   # the middle of the fin's thickness (also from a one-sided view); or root_mean
   midplane_reach_mm: 5.0
+  root_axial_band_mm: 1.5     # root evidence only from flash this close to the parting plane (not edge specks)
   snap_to_reference: true     # move the contour onto the registered reference surface
   max_snap_mm: 0              # auto: 4 raster pixels
   snap_iterations: 8
@@ -99,6 +100,10 @@ validation:
   tolerance_mm: 1.0e-9
   cosine_tolerance: 1.0e-8
   max_error_mm: 0.5           # the gate: a path with E_max above this is not used (the job fails at "validation")
+  # Gates on evidence the path was not fitted to (a wrong contour passes E_max): the job fails at "validation"
+  max_parting_distance_mm: 1.0  # along the part axis, from the parting plane fitted to the fin
+  max_length_excess: 0.03       # path length over the outline's length on that plane, minus 1
+  max_off_body_mm: 0.3          # from the registered reference surface
 
 output:
   image_mm_per_pixel: 0.2
@@ -119,3 +124,33 @@ robot:                        # the robot program (robot-gateway, and deflash ru
   zone_mm: 1                  # corner zone at each target; 0: stop at each
   approach_mm: 30             # approach and retract distance behind the first/last target
   max_targets: 5000
+  # With a calibration that names a robot (calibration.example.yaml): the cell's program and reach check
+  program_format: rapid       # rapid (ABB) | krl (KUKA) | urscript (Universal Robots); the robot's brand
+  reach:
+    min_joint_limit_margin_deg: 1   # every joint at least this far from its limits, deg
+    min_singularity_margin_deg: 5   # wrist and elbow, deg
+    min_shoulder_margin_deg: 2      # deg
+    max_joint_step_deg: 30          # most any joint may turn between consecutive poses, deg
+
+process:                      # the grinding process (deflash run with a robot in the calibration; docs/process.md)
+  min_flash_height_mm: 0.1    # below: not ground
+  lead_in_mm: 5               # contact before the flash starts
+  lead_out_mm: 5              # and after it ends
+  min_air_gap_mm: 20          # shorter gaps between spans are ground through
+  max_depth_per_pass_mm: 0.5  # passes = ceil((height - allowance) / this)
+  finishing_allowance_mm: 0   # left on the part by the last pass
+  flash_thickness_mm: 2       # fin thickness the feed is computed for, mm
+  contact_force_n: 20         # largest contact force, N
+  wheel_speed_rpm: 2000       # wheel speed; with the tool's wheel_radius_mm: surface speed v
+  wheel_max_removal_mm3_s: 5  # the wheel's removal-rate limit, mm^3/s
+  min_feed_mm_s: 1
+  max_feed_mm_s: 50
+  approach_speed_mm_s: 5
+  retract_speed_mm_s: 20
+  traverse_speed_mm_s: 50
+  safe_height_mm: 50          # air moves this far behind the path along -z_tool
+  lead_deg: 0                 # tool turned about y_tool (towards the feed direction), deg
+  tilt_deg: 0                 # tool turned about x_tool (the path tangent), deg; a full ring usually needs ~30-45
+  max_orientation_step_deg: 20  # larger tool turns between waypoints of a span are a flip: refused
+  alloy: steel                # k from removal_constants: MRR = k F v d
+  removal_constants: {steel: 0.1, cast_iron: 0.12, aluminium: 0.3}   # mm^3/s per (N * m/s * mm); starting values

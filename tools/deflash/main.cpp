@@ -1,6 +1,7 @@
 // deflash: the command a cell operator or an engineer runs on one casting.
 //
 //   deflash run --reference REF --scan SCAN --out DIR [--config FILE] [--calibration FILE]
+//               [--program-format rapid|krl|urscript]
 //   deflash seams --template T --scan S --out DIR [--calibration FILE] [...]
 //
 // Exit status: 0 done (a path, or a report that there is no flash to grind); 1 the run failed (registration gate, no contour, bad input data: the
@@ -16,11 +17,13 @@
 #include <nlohmann/json.hpp>
 
 #include "deflash/core/error.hpp"
+#include "deflash/core/format.hpp"
 #include "deflash/pipeline/options.hpp"
 #include "deflash/pipeline/pipeline.hpp"
 #include "deflash/pipeline/summary.hpp"
 #include "deflash/io/file.hpp"
 #include "deflash/robot/calibration.hpp"
+#include "deflash/process/cell_job.hpp"
 #include "deflash/robot/rapid.hpp"
 #include "deflash/seams/inspection.hpp"
 
@@ -35,13 +38,18 @@ double ms_since(Clock::time_point start) {
 
 int run_command(const std::filesystem::path& reference_file, const std::filesystem::path& scan_file,
                 const std::filesystem::path& out_dir, const std::filesystem::path& config_file,
-                const std::filesystem::path& calibration_file, bool quiet) {
+                const std::filesystem::path& calibration_file, const std::string& program_format, bool quiet) {
   pipeline::PipelineOptions options;
   std::optional<deflash::robot::Calibration> calibration;
   try {
     if (!config_file.empty()) options = pipeline::load_options(config_file);
+    if (!program_format.empty()) options.cell.format = deflash::process::parse_program_format(program_format);
     pipeline::validate(options);
     if (!calibration_file.empty()) calibration = deflash::robot::load_calibration(calibration_file);
+    if (calibration && !calibration->robot_model.empty()) {
+      // A wrong model or a program format for another brand is a configuration error, found before the run.
+      deflash::process::check_cell(*calibration, options.cell);
+    }
   } catch (const deflash::Error& e) {
     std::cerr << "deflash run: configuration: " << e.what() << "\n";
     return 2;
@@ -71,9 +79,33 @@ int run_command(const std::filesystem::path& reference_file, const std::filesyst
   }
   result.report.scan_file = scan_file.string();
   pipeline::set_timing(result.report, "load", load_ms);
+  // With a robot in the calibration: the grinding process, the reach check and the cell's program.
+  std::optional<deflash::process::CellJob> cell_job;
+  const bool cell = calibration && !calibration->robot_model.empty();
+  if (cell && result.ok() && result.path && result.lifted) {
+    const auto plan_start = Clock::now();
+    try {
+      const auto tool_path = deflash::robot::resample_tool_path(*result.path, result.projection.axis,
+                                                                result.projection.origin, options.tool_path);
+      const auto profile = deflash::process::profile_at_waypoints(tool_path, result.lifted->points_scan,
+                                                                  result.lifted->flash_height_mm);
+      cell_job = deflash::process::plan_cell_job(tool_path, profile, *calibration, options.cell,
+                                                 scan_file.filename().string(), reference_file.stem().string());
+      if (!cell_job->reach.ok) {
+        result.report.status = "failed";
+        result.report.failed_stage = "reach";
+        result.report.failure = "unreachable: " + cell_job->reach.reason;
+      }
+    } catch (const std::exception& e) {
+      result.report.status = "failed";
+      result.report.failed_stage = "plan";
+      result.report.failure = e.what();
+    }
+    pipeline::set_timing(result.report, "plan", ms_since(plan_start));
+  }
   // The robot program, as robot-gateway makes it (the job id in its header is the scan's file name).
   std::optional<pipeline::RobotProgram> program;
-  if (calibration && result.ok() && result.path) {
+  if (calibration && !cell && result.ok() && result.path) {
     const auto program_start = Clock::now();
     try {
       program = pipeline::robot_program(*result.path, result.projection.axis, result.projection.origin, *calibration,
@@ -88,8 +120,32 @@ int run_command(const std::filesystem::path& reference_file, const std::filesyst
   pipeline::set_timing(result.report, "total", ms_since(start));
 
   try {
-    const auto written = pipeline::write_outputs(result, out_dir, options, program ? &program->rapid : nullptr);
-    if (!quiet) std::cout << pipeline::summary(result.report, written);
+    auto written = pipeline::write_outputs(result, out_dir, options, program ? &program->rapid : nullptr);
+    if (cell) {
+      // An earlier run's plan and programs must not sit beside this run's outputs.
+      for (const char* name : {"plan.json", "reach.png", "program.mod", "program.src", "program.dat", "program.script"})
+        std::filesystem::remove(out_dir / name, ec);
+    }
+    if (cell_job) {
+      deflash::io::write_file_atomically(out_dir / "plan.json",
+                                         deflash::process::plan_json(*cell_job, *calibration, scan_file.filename().string(),
+                                                                     reference_file.stem().string()));
+      deflash::io::write_file_atomically(out_dir / "reach.png", deflash::process::reach_png(*cell_job));
+      for (const auto& file : cell_job->programs) deflash::io::write_file_atomically(out_dir / file.name, file.text);
+    }
+    if (!quiet) {
+      std::cout << pipeline::summary(result.report, written);
+      if (cell_job) {
+        std::cout << "process: " << cell_job->plan.spans.size() << " spans, cycle time "
+                  << deflash::format_fixed(cell_job->plan.cycle_time_s, 1) << " s (contact "
+                  << deflash::format_fixed(cell_job->plan.contact_time_s, 1) << " s, air "
+                  << deflash::format_fixed(cell_job->plan.air_time_s, 1) << " s); reach ("
+                  << cell_job->robot_model << "): " << (cell_job->reach.ok ? "ok" : "FAILED") << ", min margin "
+                  << deflash::format_fixed(cell_job->reach.min_margin_deg, 1) << " deg; wrote plan.json, reach.png";
+        for (const auto& file : cell_job->programs) std::cout << ", " << file.name;
+        std::cout << "\n";
+      }
+    }
   } catch (const std::exception& e) {
     std::cerr << "deflash run: writing outputs to " << out_dir << ": " << e.what() << "\n";
     return 1;
@@ -97,7 +153,7 @@ int run_command(const std::filesystem::path& reference_file, const std::filesyst
   if (!result.ok()) {
     // The summary (stdout) already gave the reason; stderr gets it too, for scripts that keep only that.
     std::cerr << "deflash run: FAILED at " << result.report.failed_stage << ": " << result.report.failure
-              << "\nno path was produced\n";
+              << (cell_job ? "\nno program was written\n" : "\nno path was produced\n");
     return 1;
   }
   return 0;
@@ -192,6 +248,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
 
   std::filesystem::path reference, scan, out, config, calibration;
+  std::string program_format;
   bool quiet = false;
   CLI::App* run = app.add_subcommand("run", "Register the reference to the scan, measure the flash and fit the grinding path");
   run->add_option("--reference", reference, "Reference model: .stl, .ply (mesh or points) or .pcd, in mm")
@@ -206,6 +263,9 @@ int main(int argc, char** argv) {
                   "Scanner-to-robot calibration (YAML, deploy/config/calibration.example.yaml): also write program.mod, "
                   "the ABB RAPID module robot-gateway would make")
       ->check(CLI::ExistingFile);
+  run->add_option("--program-format", program_format,
+                  "With a calibration that names a robot: the program's language (overrides robot.program_format)")
+      ->check(CLI::IsMember({"rapid", "krl", "urscript"}));
   run->add_flag("--quiet,-q", quiet, "Print nothing on success");
 
   SeamsCommand seams;
@@ -246,7 +306,7 @@ int main(int argc, char** argv) {
     const int code = app.exit(e);
     return code == 0 ? 0 : 2;
   }
-  if (*run) return run_command(reference, scan, out, config, calibration, quiet);
+  if (*run) return run_command(reference, scan, out, config, calibration, program_format, quiet);
   if (*seams_app) return seams_command(seams);
   return 2;
 }

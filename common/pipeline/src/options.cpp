@@ -143,6 +143,7 @@ void read_lift(YamlSection s, pathfit::LiftOptions& o, bool& snap) {
   read_enum(s, "root_height", o.root_height,
             {{"root_mean", pathfit::RootHeight::root_mean}, {"fin_midplane", pathfit::RootHeight::fin_midplane}}, "lift");
   s.read("midplane_reach_mm", o.midplane_reach_mm);
+  s.read("root_axial_band_mm", o.root_axial_band_mm);
   s.read("snap_to_reference", snap);
   s.read("max_snap_mm", o.max_snap_mm);
   s.read("snap_iterations", o.snap_iterations);
@@ -166,10 +167,16 @@ void read_validation(YamlSection s, pathfit::ValidationOptions& o) {
   s.read("tolerance_mm", o.tolerance_mm);
   s.read("cosine_tolerance", o.cosine_tolerance);
   s.read("max_error_mm", o.max_error_mm);
+  s.read("max_parting_distance_mm", o.max_parting_distance_mm);
+  s.read("max_length_excess", o.max_length_excess);
+  s.read("max_off_body_mm", o.max_off_body_mm);
   s.reject_unknown();
 }
 
-void read_robot(YamlSection s, robot::ToolPathOptions& path, robot::RapidOptions& o) {
+void read_cell_robot(YamlSection& s, process::CellOptions& o);
+
+void read_robot(YamlSection s, robot::ToolPathOptions& path, robot::RapidOptions& o, process::CellOptions& cell) {
+  read_cell_robot(s, cell);
   s.read("waypoint_spacing_mm", path.spacing_mm);
   s.read("tilt_deg", path.tilt_deg);
   s.read("module_name", o.module_name);
@@ -197,6 +204,59 @@ void read_robot(YamlSection s, robot::ToolPathOptions& path, robot::RapidOptions
   s.reject_unknown();
 }
 
+// The cell's process (section process) and the robot's reach check and program format (robot.*).
+void read_cell_robot(YamlSection& s, process::CellOptions& o) {
+  std::string format = process::name(o.format);
+  s.read("program_format", format);
+  try {
+    o.format = process::parse_program_format(format);
+  } catch (const Error& e) {
+    throw Error(s.path() + ".program_format: " + e.what());
+  }
+  YamlSection r = s.section("reach");
+  r.read("min_joint_limit_margin_deg", o.reach.min_joint_limit_margin_deg);
+  r.read("min_singularity_margin_deg", o.reach.min_singularity_margin_deg);
+  r.read("min_shoulder_margin_deg", o.reach.min_shoulder_margin_deg);
+  r.read("max_joint_step_deg", o.reach.max_joint_step_deg);
+  r.reject_unknown();
+}
+
+void read_process(YamlSection s, process::CellOptions& cell) {
+  process::ProcessOptions& o = cell.process;
+  s.read("min_flash_height_mm", o.min_flash_height_mm);
+  s.read("lead_in_mm", o.lead_in_mm);
+  s.read("lead_out_mm", o.lead_out_mm);
+  s.read("min_air_gap_mm", o.min_air_gap_mm);
+  s.read("max_depth_per_pass_mm", o.max_depth_per_pass_mm);
+  s.read("finishing_allowance_mm", o.finishing_allowance_mm);
+  s.read("flash_thickness_mm", o.flash_thickness_mm);
+  s.read("contact_force_n", o.contact_force_n);
+  s.read("wheel_speed_rpm", o.wheel_speed_rpm);
+  s.read("wheel_max_removal_mm3_s", o.wheel_max_removal_mm3_s);
+  s.read("min_feed_mm_s", o.min_feed_mm_s);
+  s.read("max_feed_mm_s", o.max_feed_mm_s);
+  s.read("approach_speed_mm_s", o.approach_speed_mm_s);
+  s.read("retract_speed_mm_s", o.retract_speed_mm_s);
+  s.read("traverse_speed_mm_s", o.traverse_speed_mm_s);
+  s.read("safe_height_mm", o.safe_height_mm);
+  s.read("lead_deg", o.lead_deg);
+  s.read("tilt_deg", o.tilt_deg);
+  s.read("max_orientation_step_deg", o.max_orientation_step_deg);
+  s.read("alloy", cell.alloy);
+  if (const YAML::Node k = s.node("removal_constants"); k) {
+    require(k.IsMap(), s.path() + ".removal_constants: expected a mapping alloy: k (mm^3/s per N per m/s per mm)");
+    for (const auto& entry : k) {
+      try {
+        cell.removal_constants[entry.first.as<std::string>()] = entry.second.as<double>();
+      } catch (const YAML::Exception&) {
+        throw Error(s.path() + ".removal_constants: expected a mapping alloy: k (mm^3/s per N per m/s per mm), got '" +
+                    YAML::Dump(k) + "'");
+      }
+    }
+  }
+  s.reject_unknown();
+}
+
 void read_output(YamlSection s, OutputOptions& o) {
   s.read("image_mm_per_pixel", o.image_mm_per_pixel);
   s.read("write_images", o.write_images);
@@ -219,7 +279,8 @@ PipelineOptions read_options(const YAML::Node& root, const std::string& source_n
   read_split(top.section("fit"), options.split);
   read_validation(top.section("validation"), options.validation);
   read_output(top.section("output"), options.output);
-  read_robot(top.section("robot"), options.tool_path, options.rapid);
+  read_robot(top.section("robot"), options.tool_path, options.rapid, options.cell);
+  read_process(top.section("process"), options.cell);
   top.reject_unknown();
   return options;
 }
@@ -288,8 +349,8 @@ void validate(const PipelineOptions& options) {
           "reference.part_axis: must be a non-zero direction [x, y, z] in the reference frame");
   require(r.mesh_sample_points >= 1000 && r.mesh_sample_points <= 20000000,
           "reference.mesh_sample_points: " + std::to_string(r.mesh_sample_points) + " is outside 1000..20000000");
-  require(r.normal_neighbours >= 3 && r.normal_neighbours <= 200,
-          "reference.normal_neighbours: " + std::to_string(r.normal_neighbours) + " is outside 3..200");
+  require(r.normal_neighbours >= 3 && r.normal_neighbours <= 32,
+          "reference.normal_neighbours: " + std::to_string(r.normal_neighbours) + " is outside 3..32");
   require(options.output.image_mm_per_pixel > 0 && options.output.image_mm_per_pixel <= 100,
           "output.image_mm_per_pixel: " + std::to_string(options.output.image_mm_per_pixel) +
               " mm/pixel is outside (0, 100]");
@@ -315,8 +376,16 @@ void validate(const PipelineOptions& options) {
                                    {options.rapid.tool_name, "robot.tool_name"},
                                    {options.rapid.workobject_name, "robot.workobject_name"}})
     robot::check_rapid_identifier(name, what);
+  process::validate(options.cell);
   require(options.validation.max_error_mm > 0 && options.validation.max_error_mm <= 100,
           "validation.max_error_mm: " + format_number(options.validation.max_error_mm) + " mm is outside (0, 100]");
+  require(options.validation.max_parting_distance_mm > 0 && options.validation.max_parting_distance_mm <= 100,
+          "validation.max_parting_distance_mm: " + format_number(options.validation.max_parting_distance_mm) +
+              " mm is outside (0, 100]");
+  require(options.validation.max_length_excess > 0 && options.validation.max_length_excess <= 10,
+          "validation.max_length_excess: " + format_number(options.validation.max_length_excess) + " is outside (0, 10]");
+  require(options.validation.max_off_body_mm > 0 && options.validation.max_off_body_mm <= 100,
+          "validation.max_off_body_mm: " + format_number(options.validation.max_off_body_mm) + " mm is outside (0, 100]");
 }
 
 }  // namespace deflash::pipeline

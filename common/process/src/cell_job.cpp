@@ -58,9 +58,7 @@ FlashProfile profile_at_waypoints(const robot::ToolPath& path, const std::vector
   return profile;
 }
 
-CellJob plan_cell_job(const robot::ToolPath& path_scan, const FlashProfile& profile,
-                      const robot::Calibration& calibration, const CellOptions& options, const std::string& job_id,
-                      const std::string& part) {
+void check_cell(const robot::Calibration& calibration, const CellOptions& options) {
   require(!calibration.robot_model.empty(), "cell job: the calibration names no robot (key robot)");
   const kinematics::RobotModel model = kinematics::robot_model(calibration.robot_model);
   require(brand_of(model.name) == brand_of(options.format),
@@ -69,11 +67,34 @@ CellJob plan_cell_job(const robot::ToolPath& path_scan, const FlashProfile& prof
               (options.format == ProgramFormat::krl ? " (no KUKA kinematics is built in yet, so a KRL program's reach "
                                                       "cannot be checked)"
                                                     : ""));
+}
+
+void validate(const CellOptions& o) {
+  validate(o.process, "process");
+  kinematics::validate(o.reach, "robot.reach");
+  const auto k = o.removal_constants.find(o.alloy);
+  std::string known;
+  for (const auto& [alloy, value] : o.removal_constants) {
+    known += (known.empty() ? "" : ", ") + alloy;
+    require(std::isfinite(value) && value > 0,
+            "process.removal_constants." + alloy + ": " + format_number(value) + " must be > 0");
+  }
+  require(k != o.removal_constants.end(),
+          "process.alloy: '" + o.alloy + "' has no removal constant (process.removal_constants has: " + known + ")");
+}
+
+CellJob plan_cell_job(const robot::ToolPath& path_scan, const FlashProfile& profile,
+                      const robot::Calibration& calibration, const CellOptions& options, const std::string& job_id,
+                      const std::string& part) {
+  check_cell(calibration, options);
+  const kinematics::RobotModel model = kinematics::robot_model(calibration.robot_model);
   CellJob job;
   job.robot_model = model.name;
   job.format = options.format;
+  validate(options);
   ProcessOptions process = options.process;
   process.wheel_radius_mm = calibration.tool.wheel_radius_mm;
+  process.removal_constant = options.removal_constants.at(options.alloy);
   job.plan = plan_process(path_scan, profile, process);
 
   // Reach: every move a segment, flange poses in the base frame.

@@ -26,7 +26,7 @@ struct ReachOptions {
   double min_joint_limit_margin_deg = 1;   // every joint at least this far from its limits
   double min_singularity_margin_deg = 5;   // wrist and elbow (SingularityMargins)
   double min_shoulder_margin_deg = 2;      // shoulder (SingularityMargins)
-  double max_joint_step_deg = 10;          // most any joint may turn between consecutive poses of a segment
+  double max_joint_step_deg = 30;          // most any joint may turn between consecutive poses (a flip turns ~180)
   Joints reference{};                      // posture the first pose's joint turns are chosen near, rad
   unsigned allowed_configurations = 0xFF;  // bit c: configuration c may be used (e.g. elbow up only)
 };

@@ -12,6 +12,7 @@
 #include "deflash/pathfit/contour.hpp"
 #include "deflash/pathfit/lift.hpp"
 #include "deflash/pathfit/validation.hpp"
+#include "deflash/process/cell_job.hpp"
 #include "deflash/registration/registration.hpp"
 #include "deflash/robot/rapid.hpp"
 #include "deflash/robot/tool_path.hpp"
@@ -50,6 +51,9 @@ struct PipelineOptions {
   // The robot program made from the path: waypoint spacing and tool tilt, RAPID tool, speeds and zone.
   robot::ToolPathOptions tool_path;
   robot::RapidOptions rapid;
+  // With a calibration that names a robot: the grinding process (section process), the reach check and
+  // the program format (robot.reach, robot.program_format).
+  process::CellOptions cell;
 };
 
 // Defaults overridden by the YAML file. Throws Error naming the file, the key and what is wrong.

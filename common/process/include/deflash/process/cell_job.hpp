@@ -7,6 +7,7 @@
 // (calibration.T_scan_to_base, flange = TCP * inverse(tool.T_flange_to_tcp)); programs in the work object
 // (rapid, krl) or the base frame (urscript).
 #include <cstdint>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -20,10 +21,20 @@
 namespace deflash::process {
 
 struct CellOptions {
-  ProcessOptions process;            // wheel_radius_mm is taken from the calibration's tool
+  ProcessOptions process;            // wheel_radius_mm from the calibration's tool, removal_constant from the alloy
+  // k of MRR = k F v d per alloy, mm^3/s per (N * m/s * mm). Starting values chosen so that the method's
+  // 20 N, 2000 rpm, 25 mm wheel, 0.5 mm depth give about 5 mm^3/s on steel; not measured (docs/process.md).
+  std::string alloy = "steel";
+  std::map<std::string, double> removal_constants = {{"steel", 0.1}, {"cast_iron", 0.12}, {"aluminium", 0.3}};
   kinematics::ReachOptions reach;
   ProgramFormat format = ProgramFormat::rapid;
 };
+
+// Throws Error naming the setting (process.*, robot.reach.*) when one is out of range or the alloy has no k.
+void validate(const CellOptions& options);
+// Throws Error when the calibration names no robot or an unknown one, or the program format is for another
+// brand's controller (checked by plan_cell_job too; callers check before a long run).
+void check_cell(const robot::Calibration& calibration, const CellOptions& options);
 
 struct CellJob {
   ProcessPlan plan;                  // scan frame
