@@ -3,3 +3,11 @@ deflash_test(test_process
   SOURCES plan_test.cpp programs_test.cpp cell_job_test.cpp
   DEPENDS deflash::process
   LABELS process)
+
+# deflash run with a robot in the calibration, as a child process (where tools/deflash is part of the build).
+if(TARGET deflash)
+  deflash_test(test_process_cli SOURCES cli_test.cpp
+    DEPENDS deflash::synthetic deflash::test_support nlohmann_json::nlohmann_json LABELS process TIMEOUT 600)
+  add_dependencies(test_process_cli deflash)
+  target_compile_definitions(test_process_cli PRIVATE DEFLASH_EXE="$<TARGET_FILE:deflash>")
+endif()
