@@ -1,5 +1,6 @@
 #pragma once
-// The stage messages (idl/stages.idl) to and from the pipeline's value types: the one place that knows both.
+// The stage and job messages (idl/stages.idl, idl/job.idl) to and from the pipeline's value types: the owner of those
+// conversions. Encoded clouds inside them are deflash::bus's (cloud_message.hpp); dds knows no value types.
 // Outgoing messages borrow from a dds::Borrowed that must outlive their write; incoming ones are copied out
 // of their loan into plain values.
 #include <cstdint>
