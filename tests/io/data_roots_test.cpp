@@ -4,32 +4,24 @@
 #include <unistd.h>
 
 #include <fstream>
-#include <functional>
 #include <iterator>
 #include <string>
 
 #include "deflash/core/error.hpp"
 #include "deflash/io/data_roots.hpp"
+#include "error_of.hpp"
 #include "scratch_dir.hpp"
 
 namespace deflash::io {
 namespace {
 
 namespace fs = std::filesystem;
+using deflash::testing::error_of;
 using deflash::testing::ScratchDir;
 
 void write(const fs::path& file, const std::string& text) {
   fs::create_directories(file.parent_path());
   std::ofstream(file) << text;
-}
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "no error";
 }
 
 bool contains(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
