@@ -17,6 +17,7 @@ packages=(
   libopencv-dev                        # contour rasters, Canny, contour tracing, PNG images
   libyaml-cpp-dev                      # pipeline configuration files
   libssl-dev                           # SHA-256 digests of audit recordings (libcrypto)
+  libfcl-dev                           # collision check of arm and tool against part and fixture
 )
 
 # Node.js runs the independent MCAP reader of the audit tests (tests/audit/reader, npm packages); any
