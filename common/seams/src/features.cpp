@@ -552,6 +552,43 @@ ArcLengthTable arc_length_table(const pathfit::Nurbs& curve, int samples_per_spa
   return table;
 }
 
+// The section of a piece: as wide as its mean width above the threshold (area / length) plus the margins.
+SectionSettings section_settings_for(std::size_t piece_points, double geodesic_length_mm, const GridIndex& grid,
+                                     double threshold_mm, double bin_mm, const FeatureOptions& options) {
+  const double area = double(piece_points) * grid.row_spacing_mm * grid.column_spacing_mm;
+  SectionSettings settings;
+  settings.threshold_mm = threshold_mm;
+  settings.half_width_mm = 0.75 * area / geodesic_length_mm + options.section_margin_mm;
+  settings.half_thickness_mm = 0.5 * options.section_thickness_mm;
+  settings.bin_mm = bin_mm;
+  settings.footprint_margin_mm = options.footprint_margin_mm;
+  settings.section_margin_mm = options.section_margin_mm;
+  return settings;
+}
+
+// The middles of the bases that first sections along `curve` found, without repeats.
+std::vector<Vec3> base_middles(const DeviatedScan& measured, const Neighbourhood& hood, const pathfit::Nurbs& curve,
+                               const SectionSettings& settings, const FeatureOptions& options) {
+  std::vector<Vec3> bases;
+  for (const Station& station : measure_stations(measured.scan, measured.deviation, hood, curve, arc_length_table(curve),
+                                                 options.station_spacing_mm, settings, nullptr, 0))
+    if (station.valid && (bases.empty() || (station.point_scan - bases.back()).norm() > 1e-3)) bases.push_back(station.point_scan);
+  return bases;
+}
+
+// Mean width and height, and the largest height, over a feature's valid stations (at least one).
+void summarize_stations(Feature& feature) {
+  double width_sum = 0, height_sum = 0;
+  std::size_t valid = 0;
+  for (const Station& station : feature.stations)
+    if (station.valid) {
+      width_sum += station.width_mm, height_sum += station.height_mm, ++valid;
+      feature.max_height_mm = std::max(feature.max_height_mm, station.height_mm);
+    }
+  feature.mean_width_mm = width_sum / double(valid);
+  feature.mean_height_mm = height_sum / double(valid);
+}
+
 FeatureResult extract_features(const DeviatedScan& grouped, const DeviatedScan& measured, const FeatureOptions& options) {
   validate(options);
   const PointCloud& scan = grouped.scan;
@@ -596,15 +633,8 @@ FeatureResult extract_features(const DeviatedScan& grouped, const DeviatedScan& 
       discard(piece);
       continue;
     }
-    // Section size from the piece: its mean width above the threshold (area / length) plus the margins.
-    const double area = double(piece.size()) * grid.row_spacing_mm * grid.column_spacing_mm;
-    SectionSettings settings;
-    settings.threshold_mm = result.threshold_mm;
-    settings.half_width_mm = 0.75 * area / geodesic_length + options.section_margin_mm;
-    settings.half_thickness_mm = 0.5 * options.section_thickness_mm;
-    settings.bin_mm = bin_mm;
-    settings.footprint_margin_mm = options.footprint_margin_mm;
-    settings.section_margin_mm = options.section_margin_mm;
+    const SectionSettings settings =
+        section_settings_for(piece.size(), geodesic_length, grid, result.threshold_mm, bin_mm, options);
     const Neighbourhood hood = neighbourhood_of(scan, grid, piece, settings.half_width_mm + spacing);
 
     Feature feature;
@@ -613,10 +643,7 @@ FeatureResult extract_features(const DeviatedScan& grouped, const DeviatedScan& 
     // the bases they found, and the sections measured again along it.
     pathfit::Nurbs curve = pathfit::approximate(
         centroids, control_count_for(geodesic_length, centroids.size(), options.centerline_control_spacing_mm));
-    std::vector<Vec3> bases;
-    for (const Station& station : measure_stations(measured.scan, measured.deviation, hood, curve, arc_length_table(curve),
-                                                   options.station_spacing_mm, settings, nullptr, 0))
-      if (station.valid && (bases.empty() || (station.point_scan - bases.back()).norm() > 1e-3)) bases.push_back(station.point_scan);
+    std::vector<Vec3> bases = base_middles(measured, hood, curve, settings, options);
     if (bases.size() < 4) {
       discard(feature.points);
       continue;
@@ -642,15 +669,7 @@ FeatureResult extract_features(const DeviatedScan& grouped, const DeviatedScan& 
     for (std::uint32_t i : feature.points) result.footprint[i] = feature.id;
     feature.centerline_scan = std::move(curve);
     feature.intervals = interval_means(feature.stations, feature.length_mm, options.intervals);
-    double width_sum = 0, height_sum = 0;
-    std::size_t valid = 0;
-    for (const Station& station : feature.stations)
-      if (station.valid) {
-        width_sum += station.width_mm, height_sum += station.height_mm, ++valid;
-        feature.max_height_mm = std::max(feature.max_height_mm, station.height_mm);
-      }
-    feature.mean_width_mm = width_sum / double(valid);
-    feature.mean_height_mm = height_sum / double(valid);
+    summarize_stations(feature);
     result.features.push_back(std::move(feature));
   }
   return result;
