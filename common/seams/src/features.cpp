@@ -295,6 +295,85 @@ struct SlabPoint {
   double across;
 };
 
+// Bins of the top of a crest that its parabola is fitted through: at least this fraction of the crest bin.
+constexpr double kCrestTopFraction = 0.8;
+// The baseline starts this far (mm) beyond where a flank falls below the threshold: the foot of the flank
+// still rises.
+constexpr double kBaselineMarginMm = 0.5;
+// The base's middle is averaged over the points within this distance (mm, or one bin if wider) of it.
+constexpr double kMinBaseBandMm = 0.25;
+
+// A section's mean deviation per bin across it (NaN for an empty bin), at the bins' middles.
+struct BinnedSection {
+  std::vector<double> mean, position;
+};
+
+BinnedSection bin_section(const DeviationResult& deviation, const std::vector<SlabPoint>& slab,
+                          const SectionSettings& settings) {
+  const auto bins = std::size_t(std::ceil(2 * settings.half_width_mm / settings.bin_mm));
+  std::vector<double> sum(bins, 0);
+  std::vector<std::size_t> count(bins, 0);
+  for (const SlabPoint& p : slab) {
+    const auto bin = std::size_t((p.across + settings.half_width_mm) / settings.bin_mm);
+    if (bin >= bins) continue;
+    sum[bin] += double(deviation.deviation_mm[p.index]);
+    ++count[bin];
+  }
+  BinnedSection section;
+  section.mean.resize(bins);
+  section.position.resize(bins);
+  for (std::size_t j = 0; j < bins; ++j) {
+    section.mean[j] = count[j] ? sum[j] / double(count[j]) : std::numeric_limits<double>::quiet_NaN();
+    section.position[j] = -settings.half_width_mm + (double(j) + 0.5) * settings.bin_mm;
+  }
+  return section;
+}
+
+// Crest height: a parabola through the top bins (noise would bias the largest bin upwards); the crest bin's
+// mean when too few bins or no maximum inside them.
+double crest_height(const std::vector<double>& mean, const std::vector<double>& position, std::size_t crest) {
+  const std::size_t bins = mean.size();
+  std::vector<double> xs, ys;
+  for (int step : {-1, 1})
+    for (auto j = std::ptrdiff_t(crest) + (step > 0 ? 0 : -1); j >= 0 && j < std::ptrdiff_t(bins); j += step) {
+      if (std::isnan(mean[std::size_t(j)])) continue;
+      if (mean[std::size_t(j)] < kCrestTopFraction * mean[crest]) break;
+      xs.push_back(position[std::size_t(j)] - position[crest]);
+      ys.push_back(mean[std::size_t(j)]);
+    }
+  if (xs.size() < 5) return mean[crest];
+  Eigen::Matrix<double, Eigen::Dynamic, 3> A(Eigen::Index(xs.size()), 3);
+  Eigen::VectorXd y(Eigen::Index(xs.size()));
+  for (std::size_t k = 0; k < xs.size(); ++k) {
+    A.row(Eigen::Index(k)) << 1, xs[k], xs[k] * xs[k];
+    y(Eigen::Index(k)) = ys[k];
+  }
+  const Eigen::Vector3d c = A.colPivHouseholderQr().solve(y);
+  const double top = c(2) < 0 ? -c(1) / (2 * c(2)) : 0;
+  const double lo = *std::min_element(xs.begin(), xs.end()), hi = *std::max_element(xs.begin(), xs.end());
+  return c(2) < 0 && top >= lo && top <= hi ? c(0) + c(1) * top + c(2) * top * top : mean[crest];
+}
+
+// Baseline: the median of the surface beside the feature, beyond where each flank falls below the
+// threshold; NaN when a side has fewer than two bins (off the scan).
+double baseline_beside(const std::vector<double>& mean, std::size_t crest, const SectionSettings& settings) {
+  const std::size_t bins = mean.size();
+  const auto margin_bins = std::ptrdiff_t(std::ceil(kBaselineMarginMm / settings.bin_mm));
+  std::vector<double> beside[2];
+  for (int side = 0; side < 2; ++side) {
+    const int step = side == 0 ? -1 : 1;
+    std::ptrdiff_t j = std::ptrdiff_t(crest);
+    while (j >= 0 && j < std::ptrdiff_t(bins) && (std::isnan(mean[std::size_t(j)]) || mean[std::size_t(j)] >= settings.threshold_mm))
+      j += step;
+    for (j += step * margin_bins; j >= 0 && j < std::ptrdiff_t(bins); j += step)
+      if (!std::isnan(mean[std::size_t(j)])) beside[side].push_back(mean[std::size_t(j)]);
+  }
+  if (beside[0].size() < 2 || beside[1].size() < 2) return std::numeric_limits<double>::quiet_NaN();
+  std::vector<double> both = beside[0];
+  both.insert(both.end(), beside[1].begin(), beside[1].end());
+  return median_of(std::move(both));
+}
+
 // One cross-section from the points of its slab: width, height, offset and the base's middle.
 // footprint (optional) receives its points within the base plus margin.
 Station measure_section(const PointCloud& scan, const DeviationResult& deviation, const SectionFrame& frame,
@@ -305,20 +384,10 @@ Station measure_section(const PointCloud& scan, const DeviationResult& deviation
   if (!frame.valid) return station;
   station.tangent_scan = frame.tangent;
   station.normal_scan = frame.normal;
-  const auto bins = std::size_t(std::ceil(2 * settings.half_width_mm / settings.bin_mm));
-  std::vector<double> sum(bins, 0);
-  std::vector<std::size_t> count(bins, 0);
-  for (const SlabPoint& p : slab) {
-    const auto bin = std::size_t((p.across + settings.half_width_mm) / settings.bin_mm);
-    if (bin >= bins) continue;
-    sum[bin] += double(deviation.deviation_mm[p.index]);
-    ++count[bin];
-  }
-  std::vector<double> mean(bins), position(bins);
-  for (std::size_t j = 0; j < bins; ++j) {
-    mean[j] = count[j] ? sum[j] / double(count[j]) : std::numeric_limits<double>::quiet_NaN();
-    position[j] = -settings.half_width_mm + (double(j) + 0.5) * settings.bin_mm;
-  }
+  const BinnedSection binned = bin_section(deviation, slab, settings);
+  const std::vector<double>& mean = binned.mean;
+  const std::vector<double>& position = binned.position;
+  const std::size_t bins = mean.size();
   // Crest: the highest bin within the feature's part of the section (the margins are surface).
   std::size_t crest = bins;
   for (std::size_t j = 0; j < bins; ++j)
@@ -326,46 +395,9 @@ Station measure_section(const PointCloud& scan, const DeviationResult& deviation
         (crest == bins || mean[j] > mean[crest]))
       crest = j;
   if (crest == bins || mean[crest] <= settings.threshold_mm) return station;
-  // Crest height: a parabola through the top bins (noise would bias the largest bin upwards).
-  double crest_mm = mean[crest];
-  {
-    Eigen::Matrix<double, Eigen::Dynamic, 3> A(0, 3);
-    std::vector<double> xs, ys;
-    for (int step : {-1, 1})
-      for (auto j = std::ptrdiff_t(crest) + (step > 0 ? 0 : -1); j >= 0 && j < std::ptrdiff_t(bins); j += step) {
-        if (std::isnan(mean[std::size_t(j)])) continue;
-        if (mean[std::size_t(j)] < 0.8 * mean[crest]) break;
-        xs.push_back(position[std::size_t(j)] - position[crest]);
-        ys.push_back(mean[std::size_t(j)]);
-      }
-    if (xs.size() >= 5) {
-      A.resize(Eigen::Index(xs.size()), 3);
-      Eigen::VectorXd y(Eigen::Index(xs.size()));
-      for (std::size_t k = 0; k < xs.size(); ++k) {
-        A.row(Eigen::Index(k)) << 1, xs[k], xs[k] * xs[k];
-        y(Eigen::Index(k)) = ys[k];
-      }
-      const Eigen::Vector3d c = A.colPivHouseholderQr().solve(y);
-      const double top = c(2) < 0 ? -c(1) / (2 * c(2)) : 0;
-      const double lo = *std::min_element(xs.begin(), xs.end()), hi = *std::max_element(xs.begin(), xs.end());
-      if (c(2) < 0 && top >= lo && top <= hi) crest_mm = c(0) + c(1) * top + c(2) * top * top;
-    }
-  }
-  // Baseline: the surface beside the feature, beyond where each flank falls below the threshold.
-  const auto margin_bins = std::ptrdiff_t(std::ceil(0.5 / settings.bin_mm));
-  std::vector<double> beside[2];
-  for (int side = 0; side < 2; ++side) {
-    const int step = side == 0 ? -1 : 1;
-    std::ptrdiff_t j = std::ptrdiff_t(crest);
-    while (j >= 0 && j < std::ptrdiff_t(bins) && (std::isnan(mean[std::size_t(j)]) || mean[std::size_t(j)] >= settings.threshold_mm))
-      j += step;
-    for (j += step * margin_bins; j >= 0 && j < std::ptrdiff_t(bins); j += step)
-      if (!std::isnan(mean[std::size_t(j)])) beside[side].push_back(mean[std::size_t(j)]);
-  }
-  if (beside[0].size() < 2 || beside[1].size() < 2) return station;  // one side off the scan
-  std::vector<double> both = beside[0];
-  both.insert(both.end(), beside[1].begin(), beside[1].end());
-  const double baseline = median_of(std::move(both));
+  const double crest_mm = crest_height(mean, position, crest);
+  const double baseline = baseline_beside(mean, crest, settings);
+  if (std::isnan(baseline)) return station;  // one side off the scan
   const double height = crest_mm - baseline;
   if (height <= settings.threshold_mm) return station;
   const double left = base_position(mean, position, crest, -1, baseline, height);
@@ -379,7 +411,7 @@ Station measure_section(const PointCloud& scan, const DeviationResult& deviation
   // Middle of the base on the template surface: the points over it, each moved down its deviation.
   Vec3 base = Vec3::Zero();
   std::size_t over = 0;
-  const double half_band = std::max(settings.bin_mm, 0.25);
+  const double half_band = std::max(settings.bin_mm, kMinBaseBandMm);
   for (const SlabPoint& p : slab) {
     if (std::abs(p.across - station.offset_mm) <= half_band) {
       base += to_eigen(scan.points[p.index]) - double(deviation.deviation_mm[p.index]) * to_eigen(deviation.normals_scan[p.index]);
