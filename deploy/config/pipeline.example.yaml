@@ -131,6 +131,10 @@ robot:                        # the robot program (robot-gateway, and deflash ru
     min_singularity_margin_deg: 5   # wrist and elbow, deg
     min_shoulder_margin_deg: 2      # deg
     max_joint_step_deg: 30          # most any joint may turn between consecutive poses, deg
+  collision:                  # arm link capsules, tool body and wheel against the part (reference mesh) and fixture
+    clearance_mm: 5
+    pose_stride: 1            # check every n-th pose of each move (and its last)
+    tool_body_radius_mm: 40   # the spindle / motor around the flange-to-TCP line
 
 process:                      # the grinding process (deflash run with a robot in the calibration; docs/process.md)
   min_flash_height_mm: 0.1    # below: not ground

@@ -132,3 +132,33 @@ TEST(CellJob, ProfileAtWaypointsTakesTheHighestNearbyContourPoint) {
 
 }  // namespace
 }  // namespace deflash::process
+
+namespace deflash::process {
+namespace {
+
+TEST(CellJob, AFixtureInTheWayIsACollisionAndNoProgram) {
+  CellOptions o;
+  o.format = ProgramFormat::urscript;
+  robot::Calibration c = cell("ur10e", Eigen::Vector3d(-150, -700, 100));
+  // A plate whose top is 2 mm below the TCP line at x 100..200 mm: the wheel grinding there touches it.
+  robot::Fixture plate;
+  plate.T_fixture_to_base.topRightCorner<3, 1>() = Eigen::Vector3d(-150 + 150, -700, 100 - 2 - 10);
+  plate.size_mm = Eigen::Vector3d(100, 60, 20);
+  c.fixture = plate;
+  const CellJob job = plan_cell_job(line_path(), steps(), c, o, "job-3", "P-1");
+  ASSERT_TRUE(job.collision_checked);
+  ASSERT_FALSE(job.collision.ok);
+  ASSERT_FALSE(job.reach.ok);
+  EXPECT_NE(job.reach.reason.find("collision"), std::string::npos) << job.reach.reason;
+  EXPECT_NE(job.reach.reason.find("fixture"), std::string::npos) << job.reach.reason;
+  EXPECT_TRUE(job.programs.empty());
+  // Moved 300 mm down, out of the way: no collision, a program.
+  c.fixture->T_fixture_to_base(2, 3) -= 300;
+  const CellJob clear = plan_cell_job(line_path(), steps(), c, o, "job-3", "P-1");
+  EXPECT_TRUE(clear.collision.ok) << clear.collision.reason;
+  EXPECT_TRUE(clear.reach.ok) << clear.reach.reason;
+  EXPECT_EQ(clear.programs.size(), 1u);
+}
+
+}  // namespace
+}  // namespace deflash::process

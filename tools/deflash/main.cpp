@@ -89,12 +89,21 @@ int run_command(const std::filesystem::path& reference_file, const std::filesyst
                                                                 result.projection.origin, options.tool_path);
       const auto profile = deflash::process::profile_at_waypoints(tool_path, result.lifted->points_scan,
                                                                   result.lifted->flash_height_mm);
+      // The part for the collision check: the reference mesh where the registration put it (none for a
+      // point reference: then only the fixture is checked).
+      deflash::process::PartGeometry part;
+      const pipeline::ReferenceData reference_data = pipeline::read_reference(reference_file);
+      if (reference_data.mesh && result.report.registration) {
+        const Eigen::Isometry3d T(result.report.registration->transform_reference_to_scan);
+        for (const auto& v : reference_data.mesh->vertices) part.vertices_scan.push_back(T * Eigen::Vector3d(v.x, v.y, v.z));
+        for (const auto& t : reference_data.mesh->triangles) part.triangles.emplace_back(int(t[0]), int(t[1]), int(t[2]));
+      }
       cell_job = deflash::process::plan_cell_job(tool_path, profile, *calibration, options.cell,
-                                                 scan_file.filename().string(), reference_file.stem().string());
+                                                 scan_file.filename().string(), reference_file.stem().string(), part);
       if (!cell_job->reach.ok) {
         result.report.status = "failed";
         result.report.failed_stage = "reach";
-        result.report.failure = "unreachable: " + cell_job->reach.reason;
+        result.report.failure = (cell_job->collision.ok ? "unreachable: " : "") + cell_job->reach.reason;
       }
     } catch (const std::exception& e) {
       result.report.status = "failed";
@@ -141,7 +150,9 @@ int run_command(const std::filesystem::path& reference_file, const std::filesyst
                   << deflash::format_fixed(cell_job->plan.contact_time_s, 1) << " s, air "
                   << deflash::format_fixed(cell_job->plan.air_time_s, 1) << " s); reach ("
                   << cell_job->robot_model << "): " << (cell_job->reach.ok ? "ok" : "FAILED") << ", min margin "
-                  << deflash::format_fixed(cell_job->reach.min_margin_deg, 1) << " deg; wrote plan.json, reach.png";
+                  << deflash::format_fixed(cell_job->reach.min_margin_deg, 1) << " deg, collisions "
+                  << (cell_job->collision_checked ? (cell_job->collision.ok ? "none" : "FOUND") : "not checked")
+                  << "; wrote plan.json, reach.png";
         for (const auto& file : cell_job->programs) std::cout << ", " << file.name;
         std::cout << "\n";
       }

@@ -219,6 +219,11 @@ void read_cell_robot(YamlSection& s, process::CellOptions& o) {
   r.read("min_shoulder_margin_deg", o.reach.min_shoulder_margin_deg);
   r.read("max_joint_step_deg", o.reach.max_joint_step_deg);
   r.reject_unknown();
+  YamlSection c = s.section("collision");
+  c.read("clearance_mm", o.collision.clearance_mm);
+  c.read("pose_stride", o.collision.pose_stride);
+  c.read("tool_body_radius_mm", o.tool_body_radius_mm);
+  c.reject_unknown();
 }
 
 void read_process(YamlSection s, process::CellOptions& cell) {

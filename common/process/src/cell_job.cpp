@@ -71,6 +71,12 @@ void check_cell(const robot::Calibration& calibration, const CellOptions& option
 
 void validate(const CellOptions& o) {
   validate(o.process, "process");
+  require(std::isfinite(o.collision.clearance_mm) && o.collision.clearance_mm >= 0 && o.collision.clearance_mm <= 500,
+          "robot.collision.clearance_mm: " + format_number(o.collision.clearance_mm) + " mm is outside [0, 500]");
+  require(o.collision.pose_stride >= 1 && o.collision.pose_stride <= 1000,
+          "robot.collision.pose_stride: " + std::to_string(o.collision.pose_stride) + " is outside 1..1000");
+  require(std::isfinite(o.tool_body_radius_mm) && o.tool_body_radius_mm > 0,
+          "robot.collision.tool_body_radius_mm: " + format_number(o.tool_body_radius_mm) + " mm must be > 0");
   kinematics::validate(o.reach, "robot.reach");
   const auto k = o.removal_constants.find(o.alloy);
   std::string known;
@@ -85,7 +91,7 @@ void validate(const CellOptions& o) {
 
 CellJob plan_cell_job(const robot::ToolPath& path_scan, const FlashProfile& profile,
                       const robot::Calibration& calibration, const CellOptions& options, const std::string& job_id,
-                      const std::string& part) {
+                      const std::string& part, const PartGeometry& part_geometry) {
   check_cell(calibration, options);
   const kinematics::RobotModel model = kinematics::robot_model(calibration.robot_model);
   CellJob job;
@@ -118,6 +124,36 @@ CellJob plan_cell_job(const robot::ToolPath& path_scan, const FlashProfile& prof
   }
   job.reach = kinematics::check_reach(model, segments, options.reach);
   if (!job.reach.ok || job.plan.moves.empty()) return job;
+
+  // Collisions along the joint path found, against the fixture and the part.
+  kinematics::CollisionScene scene;
+  if (calibration.fixture) {
+    kinematics::Box box;
+    box.name = "fixture";
+    box.T_box_to_base = Eigen::Isometry3d(calibration.fixture->T_fixture_to_base);
+    box.size_mm = calibration.fixture->size_mm;
+    scene.boxes.push_back(box);
+  }
+  for (const Eigen::Vector3d& v : part_geometry.vertices_scan) scene.part_vertices_base.push_back(T_scan_to_base * v);
+  scene.part_triangles = part_geometry.triangles;
+  if (!scene.boxes.empty() || !scene.part_triangles.empty()) {
+    kinematics::CollisionTool tool;
+    tool.T_flange_to_tcp = Eigen::Isometry3d(calibration.tool.T_flange_to_tcp);
+    tool.wheel_radius_mm = calibration.tool.wheel_radius_mm;
+    tool.tool_radius_mm = options.tool_body_radius_mm;
+    std::vector<std::string> labels;
+    for (const auto& s : segments) labels.push_back(s.label);
+    job.collision_checked = true;
+    job.collision = kinematics::check_collisions(model, job.reach, tool, scene, options.collision, labels);
+    if (!job.collision.ok) {
+      job.reach.ok = false;
+      job.reach.failed_segment = job.collision.segment;
+      job.reach.failed_pose = job.collision.pose;
+      job.reach.failed_joint = -1;
+      job.reach.reason = "collision: " + job.collision.reason;
+      return job;
+    }
+  }
 
   ProgramInfo info;
   info.job_id = job_id;
@@ -192,6 +228,10 @@ std::string plan_json(const CellJob& job, const robot::Calibration& calibration,
     reach["reason"] = job.reach.reason;
   }
   j["reach"] = reach;
+  j["collision"] = {{"checked", job.collision_checked},
+                    {"ok", job.collision.ok},
+                    {"poses_checked", job.collision.poses_checked},
+                    {"reason", job.collision.reason}};
   Json files = Json::array();
   for (const ProgramFile& f : job.programs) files.push_back(f.name);
   j["programs"] = files;

@@ -13,6 +13,7 @@
 
 #include <Eigen/Core>
 
+#include "deflash/kinematics/collision.hpp"
 #include "deflash/kinematics/reach.hpp"
 #include "deflash/process/plan.hpp"
 #include "deflash/process/programs.hpp"
@@ -27,7 +28,16 @@ struct CellOptions {
   std::string alloy = "steel";
   std::map<std::string, double> removal_constants = {{"steel", 0.1}, {"cast_iron", 0.12}, {"aluminium", 0.3}};
   kinematics::ReachOptions reach;
+  kinematics::CollisionOptions collision;  // robot.collision: clearance_mm, pose_stride
+  double tool_body_radius_mm = 40;          // robot.collision.tool_body_radius_mm: spindle / motor around flange-TCP
   ProgramFormat format = ProgramFormat::rapid;
+};
+
+// The part for the collision check: triangles in the scan frame (e.g. the reference mesh moved by the
+// registration). Empty: the part is not checked (only the calibration's fixture, if any).
+struct PartGeometry {
+  std::vector<Eigen::Vector3d> vertices_scan;
+  std::vector<Eigen::Vector3i> triangles;
 };
 
 // Throws Error naming the setting (process.*, robot.reach.*) when one is out of range or the alloy has no k.
@@ -38,7 +48,9 @@ void check_cell(const robot::Calibration& calibration, const CellOptions& option
 
 struct CellJob {
   ProcessPlan plan;                  // scan frame
-  kinematics::ReachResult reach;     // one segment per plan move
+  kinematics::ReachResult reach;     // one segment per plan move; a collision also makes it fail
+  bool collision_checked = false;    // a part mesh or a fixture was there to check against
+  kinematics::CollisionResult collision;
   std::vector<ProgramFile> programs; // empty unless reach.ok
   std::string robot_model;
   ProgramFormat format = ProgramFormat::rapid;
@@ -55,7 +67,7 @@ FlashProfile profile_at_waypoints(const robot::ToolPath& path, const std::vector
 // unreachable pose is no exception: reach.ok is false, reach.reason says why, and no program is made.
 CellJob plan_cell_job(const robot::ToolPath& path_scan, const FlashProfile& profile,
                       const robot::Calibration& calibration, const CellOptions& options, const std::string& job_id,
-                      const std::string& part);
+                      const std::string& part, const PartGeometry& part_geometry = {});
 
 // deflash.plan/1 as JSON text (2-space indent, '\n' at the end).
 std::string plan_json(const CellJob& job, const robot::Calibration& calibration, const std::string& job_id,
