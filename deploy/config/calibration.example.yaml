@@ -21,6 +21,6 @@ T_scan_to_base: [ 0, 1,  0,  900,
 #                     0, 0, 0, 1]
 #   wheel_radius_mm: 25
 #   mass_kg: 3
-# fixture:                               # read; not yet collision-checked
+# fixture:                               # a box the collision check keeps the arm and tool away from
 #   T_fixture_to_base: [1, 0, 0, 900, 0, 1, 0, 0, 0, 0, 1, -300, 0, 0, 0, 1]
 #   size_mm: [400, 400, 300]

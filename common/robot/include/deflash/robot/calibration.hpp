@@ -19,7 +19,7 @@
 //     T_flange_to_tcp: [16 numbers]    #   the TCP (wheel contact point, z into the part) in the flange frame, mm
 //     wheel_radius_mm: 25              #   > 0
 //     mass_kg: 3                       #   optional, > 0 (default 3)
-//   fixture:                           # optional: a box the part sits on (read; not yet collision-checked)
+//   fixture:                           # optional: a box the part sits on (collision-checked)
 //     T_fixture_to_base: [16 numbers]  #   the box's centre frame in the base frame, mm
 //     size_mm: [x, y, z]               #   > 0
 // The robot base pose in the scanner frame is inverse(T_scan_to_base).
