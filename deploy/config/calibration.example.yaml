@@ -11,7 +11,8 @@ T_scan_to_base: [ 0, 1,  0,  900,
                   0, 0,  1, -150,
                   0, 0,  0,    1 ]
 # With a robot model the run plans the grinding process, checks reach and writes the program in the
-# language of robot.program_format (pipeline.example.yaml). Models: ur5e, ur10e, irb4600-60-2.05.
+# language of robot.program_format (pipeline.example.yaml). Models: ur5e, ur10e, irb4600-60-2.05,
+# kr6-r700-sixx (its limits unverified, docs/process.md).
 # The base pose in the scanner frame is inverse(T_scan_to_base); the robot's base frame is the controller's.
 # robot: irb4600-60-2.05
 # tool:

@@ -64,6 +64,17 @@ TEST(Kinematics, KnownZeroPoses) {
   EXPECT_NEAR(reached.linear().col(2).z(), -1, 1e-12);
 }
 
+TEST(Kinematics, KukaKr6R700MechanicalZeroAndHome) {
+  // A2 = -90 deg is the upper arm upright (OPW zero); A3 = +90 deg then lays the forearm horizontal, forward:
+  // the flange at x = a1 + c3 + c4 = 470, z = c1 + c2 - a2 = 750 mm.
+  const RobotModel m = robot_model("kr6-r700-sixx");
+  const Eigen::Isometry3d home = forward(m, Joints{0, -kPi / 2, kPi / 2, 0, 0, 0});
+  EXPECT_NEAR((home.translation() - Eigen::Vector3d(470, 0, 750)).norm(), 0, 1e-9);
+  // A1 positive turns the arm clockwise seen from above (KUKA's sense): towards -y.
+  const Eigen::Isometry3d turned = forward(m, Joints{kPi / 2, -kPi / 2, kPi / 2, 0, 0, 0});
+  EXPECT_NEAR((turned.translation() - Eigen::Vector3d(0, -470, 750)).norm(), 0, 1e-9);
+}
+
 TEST(Kinematics, UnknownModelIsNamed) {
   try {
     robot_model("ur3");

@@ -89,6 +89,23 @@ TEST(CellJob, AReachableLineIsPlannedCheckedAndProgrammed) {
   EXPECT_EQ(abb.programs[0].name, "program.mod");
 }
 
+TEST(CellJob, AKukaCellGetsAKrlProgram) {
+  CellOptions o;
+  o.format = ProgramFormat::krl;
+  // 300 mm of line from 250 to 550 mm in front of a KR 6 R700 (706 mm reach), 100 mm up, tool down.
+  robot::Calibration c = cell("kr6-r700-sixx", Eigen::Vector3d(250, -100, 100));
+  c.tool.T_flange_to_tcp(2, 3) = 120;
+  const CellJob job = plan_cell_job(line_path(), steps(), c, o, "job-4", "P-1");
+  ASSERT_TRUE(job.reach.ok) << job.reach.reason;
+  ASSERT_EQ(job.programs.size(), 2u);
+  EXPECT_EQ(job.programs[0].name, "program.src");
+  EXPECT_NE(job.programs[0].text.find("; robot: kr6-r700-sixx"), std::string::npos);
+  // Further out than the arm reaches: refused.
+  const CellJob far = plan_cell_job(line_path(), steps(), cell("kr6-r700-sixx", Eigen::Vector3d(600, -100, 100)), o, "j", "p");
+  EXPECT_FALSE(far.reach.ok);
+  EXPECT_TRUE(far.programs.empty());
+}
+
 TEST(CellJob, AnUnreachableLineIsRefusedWithThePoseAndNoProgram) {
   CellOptions o;
   o.format = ProgramFormat::urscript;

@@ -78,8 +78,9 @@ void arm_capsules(const RobotModel& m, const Joints& q, std::vector<Eigen::Vecto
   const Eigen::Isometry3d flange = forward(m, q);
   points = {A1 * Eigen::Vector3d(m.a1, m.b, m.c1), A2 * Eigen::Vector3d(m.a1, m.b, m.c1 + m.c2),
             A3 * Eigen::Vector3d(xw, m.b, m.c1 + m.c2), A3 * Eigen::Vector3d(xw, m.b, zw), flange.translation()};
-  // Upper arm, elbow offset, forearm, wrist (IRB 4600-class sizes, roughly).
-  radii = {160, 130, 120, 90};
+  // Upper arm, elbow offset, forearm, wrist (IRB 4600-class sizes, roughly; smaller arms scaled by c2).
+  const double scale = m.c2 / 900;
+  radii = {160 * scale, 130 * scale, 120 * scale, 90 * scale};
 }
 
 CollisionResult check_collisions(const RobotModel& model, const ReachResult& reach, const CollisionTool& tool,

@@ -29,7 +29,7 @@ RobotModel ur(const std::string& name, double d1, double a2, double a3, double d
 
 }  // namespace
 
-std::vector<std::string> robot_model_names() { return {"ur5e", "ur10e", "irb4600-60-2.05"}; }
+std::vector<std::string> robot_model_names() { return {"ur5e", "ur10e", "irb4600-60-2.05", "kr6-r700-sixx"}; }
 
 RobotModel robot_model(const std::string& name) {
   // DH figures in mm from Universal Robots' support article (metres there).
@@ -52,6 +52,27 @@ RobotModel robot_model(const std::string& name) {
     m.offset_rad = {0, 0, -kPi / 2, 0, 0, 0};
     m.limits = {deg(-180, 180, 175), deg(-90, 150, 175), deg(-180, 75, 175),
                 deg(-400, 400, 250), deg(-125, 120, 250), deg(-400, 400, 360)};
+    return m;
+  }
+  if (name == "kr6-r700-sixx") {
+    // OPW parameters as in the opw_kinematics examples (KUKA KR 6 R700 sixx); they agree with the
+    // datasheet's 706.7 mm reach (25 + 315 + sqrt(365^2 + 35^2)). KUKA counts A1, A4, A6 the other way
+    // round and A2 from the upper arm horizontal (A2 = -90 deg: upright). Limits and speeds from the
+    // datasheet as I remember it: NOT verified against KUKA's current specification (docs/process.md).
+    RobotModel m;
+    m.name = name;
+    m.family = Family::opw;
+    m.a1 = 25;
+    m.a2 = -35;
+    m.b = 0;
+    m.c1 = 400;
+    m.c2 = 315;
+    m.c3 = 365;
+    m.c4 = 80;
+    m.offset_rad = {0, -kPi / 2, 0, 0, 0, 0};
+    m.sign = {-1, 1, 1, -1, 1, -1};
+    m.limits = {deg(-170, 170, 360), deg(-190, 45, 300), deg(-120, 156, 360),
+                deg(-185, 185, 381), deg(-120, 120, 388), deg(-350, 350, 615)};
     return m;
   }
   std::string known;

@@ -63,10 +63,7 @@ void check_cell(const robot::Calibration& calibration, const CellOptions& option
   const kinematics::RobotModel model = kinematics::robot_model(calibration.robot_model);
   require(brand_of(model.name) == brand_of(options.format),
           "cell job: robot.program_format " + std::string(name(options.format)) + " is for " + brand_of(options.format) +
-              " controllers, but the calibration's robot " + model.name + " is " + brand_of(model.name) +
-              (options.format == ProgramFormat::krl ? " (no KUKA kinematics is built in yet, so a KRL program's reach "
-                                                      "cannot be checked)"
-                                                    : ""));
+              " controllers, but the calibration's robot " + model.name + " is " + brand_of(model.name));
 }
 
 void validate(const CellOptions& o) {

@@ -63,7 +63,7 @@ FlashProfile profile_at_waypoints(const robot::ToolPath& path, const std::vector
                                   const std::vector<double>& heights_mm, double max_distance_mm = 10);
 
 // Throws Error for a calibration without a robot, an unknown model, a program format for another brand
-// (rapid needs an ABB arm, urscript a Universal Robots one, krl a KUKA one) and invalid options; an
+// (rapid needs an ABB arm, urscript a Universal Robots one, krl a KUKA one: kr6-r700-sixx) and invalid options; an
 // unreachable pose is no exception: reach.ok is false, reach.reason says why, and no program is made.
 CellJob plan_cell_job(const robot::ToolPath& path_scan, const FlashProfile& profile,
                       const robot::Calibration& calibration, const CellOptions& options, const std::string& job_id,
