@@ -75,6 +75,34 @@ process::FlashProfile stepped() {
   return f;
 }
 
+// A box 700 x 200 x 40 mm under the path (top 60 mm below the TCP line), its faces split into squares of
+// side `cell` mm: a part mesh of realistic triangle count for the collision check, in the scan frame.
+process::PartGeometry slab(double cell) {
+  process::PartGeometry g;
+  const Eigen::Vector3d lo(-50, -100, -100), hi(650, 100, -60);
+  for (int axis = 0; axis < 3; ++axis)
+    for (int side = 0; side < 2; ++side) {
+      const int u = (axis + 1) % 3, v = (axis + 2) % 3;
+      const int nu = int(std::ceil((hi[u] - lo[u]) / cell)), nv = int(std::ceil((hi[v] - lo[v]) / cell));
+      const int base = int(g.vertices_scan.size());
+      for (int i = 0; i <= nu; ++i)
+        for (int j = 0; j <= nv; ++j) {
+          Eigen::Vector3d p;
+          p[axis] = side ? hi[axis] : lo[axis];
+          p[u] = lo[u] + (hi[u] - lo[u]) * i / nu;
+          p[v] = lo[v] + (hi[v] - lo[v]) * j / nv;
+          g.vertices_scan.push_back(p);
+        }
+      for (int i = 0; i < nu; ++i)
+        for (int j = 0; j < nv; ++j) {
+          const int a = base + i * (nv + 1) + j;
+          g.triangles.emplace_back(a, a + 1, a + nv + 2);
+          g.triangles.emplace_back(a, a + nv + 2, a + nv + 1);
+        }
+    }
+  return g;
+}
+
 struct Cell {
   const char* model;
   process::ProgramFormat format;
@@ -90,8 +118,11 @@ int main(int argc, char** argv) {
   const Cell cells[] = {{"ur5e", process::ProgramFormat::urscript, {-300, -500, 0}},
                         {"ur10e", process::ProgramFormat::urscript, {-300, -800, 0}},
                         {"irb4600-60-2.05", process::ProgramFormat::rapid, {1100, -300, 500}}};
+  const process::PartGeometry part = slab(4);
+  std::printf("collision part: %zu triangles\n", part.triangles.size());
   std::printf("| robot | waypoints | spans | passes | poses checked | reach | min margin deg | plan+reach ms (median) | max ms | "
-              "+ program ms (median) | cycle s | sum of moves s |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+              "+ program ms (median) | + collision ms (median) | collision | cycle s | sum of moves s |\n"
+              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const Cell& c : cells) {
     robot::Calibration cal;
     cal.id = "bench";
@@ -100,7 +131,8 @@ int main(int argc, char** argv) {
     cal.tool.T_flange_to_tcp(2, 3) = 150;
     process::CellOptions o;
     o.format = c.format;
-    std::vector<double> plan_reach_ms, full_ms;
+    std::vector<double> plan_reach_ms, full_ms, collision_ms;
+    process::CellJob with_part;
     process::CellJob job;
     for (int r = 0; r < repetitions; ++r) {
       // Plan + reach alone: the same calls as plan_cell_job without the program text.
@@ -131,19 +163,25 @@ int main(int argc, char** argv) {
       job = process::plan_cell_job(path, profile, cal, o, "bench", "bench");
       t1 = std::chrono::steady_clock::now();
       full_ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
+      t0 = std::chrono::steady_clock::now();
+      with_part = process::plan_cell_job(path, profile, cal, o, "bench", "bench", part);
+      t1 = std::chrono::steady_clock::now();
+      collision_ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
       if (reach.ok != job.reach.ok) return 3;
     }
     std::sort(plan_reach_ms.begin(), plan_reach_ms.end());
     std::sort(full_ms.begin(), full_ms.end());
+    std::sort(collision_ms.begin(), collision_ms.end());
     std::size_t passes = 0, poses = 0;
     for (const auto& s : job.plan.spans) passes += s.feed_mm_s.size();
     for (const auto& m : job.plan.moves) poses += m.poses.size();
     double sum = 0;
     for (const auto& m : job.plan.moves) sum += m.time_s;
-    std::printf("| %s | %zu | %zu | %zu | %zu | %s | %.1f | %.2f | %.2f | %.2f | %.2f | %.2f |\n", c.model,
+    std::printf("| %s | %zu | %zu | %zu | %zu | %s | %.1f | %.2f | %.2f | %.2f | %.2f | %s | %.2f | %.2f |\n", c.model,
                 path.waypoints_scan.size(), job.plan.spans.size(), passes, poses, job.reach.ok ? "ok" : job.reach.reason.c_str(),
                 job.reach.min_margin_deg, plan_reach_ms[plan_reach_ms.size() / 2], plan_reach_ms.back(),
-                full_ms[full_ms.size() / 2], job.plan.cycle_time_s, sum);
+                full_ms[full_ms.size() / 2], collision_ms[collision_ms.size() / 2],
+                with_part.collision.ok ? "none" : with_part.collision.reason.c_str(), job.plan.cycle_time_s, sum);
   }
   return 0;
 }
