@@ -110,6 +110,13 @@ CollisionResult check_collisions(const RobotModel& model, const ReachResult& rea
   }
   CollisionResult result;
   if (obstacles.empty()) return result;
+  // Broad phase: the obstacles' bounding boxes, once.
+  std::vector<fcl::AABBd> obstacle_boxes;
+  for (auto& [name, object] : obstacles) {
+    (void)name;
+    object->computeAABB();
+    obstacle_boxes.push_back(object->getAABB());
+  }
   const char* link_names_ur[] = {"upper arm", "forearm", "wrist 1", "wrist 2", "wrist 3"};
   const char* link_names_opw[] = {"upper arm", "elbow", "forearm", "wrist"};
   const Eigen::Vector3d tcp_in_flange = tool.T_flange_to_tcp.translation();
@@ -142,9 +149,12 @@ CollisionResult check_collisions(const RobotModel& model, const ReachResult& rea
       }
       const Eigen::Vector3d wheel_centre = tcp * Eigen::Vector3d(0, 0, -tool.wheel_radius_mm);
       bodies.push_back({"wheel", capsule(wheel_centre, wheel_centre, tool.wheel_radius_mm + o.clearance_mm), false});
-      for (Body& body : bodies)
+      for (Body& body : bodies) {
+        body.object->computeAABB();
+        const fcl::AABBd& box = body.object->getAABB();
         for (std::size_t b = 0; b < obstacles.size(); ++b) {
           if (!body.against_part && b >= fixtures) continue;
+          if (!box.overlap(obstacle_boxes[b])) continue;
           if (collide(*body.object, *obstacles[b].second)) {
             result.ok = false;
             result.segment = k;
@@ -155,6 +165,7 @@ CollisionResult check_collisions(const RobotModel& model, const ReachResult& rea
             return result;
           }
         }
+      }
     }
   }
   return result;
