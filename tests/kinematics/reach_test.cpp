@@ -136,6 +136,32 @@ TEST(Reach, APassThroughTheWristSingularityIsRefused) {
   }
 }
 
+TEST(Reach, AWristThatWindsMoreThanItsRangeFromZeroStartsATurnHigher) {
+  const RobotModel m = robot_model("ur5e");
+  // Joint 6 from -10 down to -370 deg: from the turn at -10 it runs into -360; started at +350 it ends at -10.
+  const ReachSegment pass =
+      joint_line(m, {0.3, -1.2, 1.4, -1.8, -1.57, -10 * kDeg}, {0.3, -1.2, 1.4, -1.8, -1.57, -370 * kDeg}, 360);
+  const Joints start = {0.3, -1.2, 1.4, -1.8, -1.57, -10 * kDeg};
+  ReachOptions o;
+  o.min_joint_limit_margin_deg = 1;
+  for (const IkSolution& s : inverse(m, forward(m, start))) {  // the configuration the motion was made in
+    double d = 0;
+    for (std::size_t j = 0; j < 6; ++j) d = std::max(d, std::abs(std::remainder(s.q[j] - start[j], 2 * kPi)));
+    if (d < 1e-9) o.allowed_configurations = 1u << s.configuration;
+  }
+  ASSERT_NE(o.allowed_configurations, 0xFFu);
+  const ReachResult r = check_reach(m, {pass}, o);
+  ASSERT_TRUE(r.ok) << r.reason;
+  EXPECT_NEAR(r.joints[0].front()[5], 350 * kDeg, 1e-6);
+  EXPECT_NEAR(r.joints[0].back()[5], -10 * kDeg, 1e-6);
+  // A joint that would need more than its whole range is still refused, naming it.
+  const ReachSegment too_far = joint_line(m, {0.3, -1.2, 1.4, -1.8, -1.57, 0}, {0.3, -1.2, 1.4, -1.8, -1.57, -730 * kDeg}, 730);
+  const ReachResult no = check_reach(m, {too_far}, o);
+  ASSERT_FALSE(no.ok);
+  EXPECT_EQ(no.failed_joint, 5) << no.reason;
+  EXPECT_NE(no.reason.find("joint 6"), std::string::npos) << no.reason;
+}
+
 TEST(Reach, BadOptionsAreNamed) {
   ReachOptions o;
   o.max_joint_step_deg = 0;

@@ -126,8 +126,9 @@ void validate(const ReachOptions& o, const std::string& what) {
   require((o.allowed_configurations & 0xFFu) != 0, what + ".allowed_configurations: allows none of the 8 configurations");
 }
 
-ReachResult check_reach(const RobotModel& m, const std::vector<ReachSegment>& segments, const ReachOptions& o) {
-  validate(o);
+namespace {
+
+ReachResult check_once(const RobotModel& m, const std::vector<ReachSegment>& segments, const ReachOptions& o) {
   ReachResult result;
   result.min_margin_deg = 1e300;
   Joints reference = o.reference;
@@ -181,6 +182,43 @@ ReachResult check_reach(const RobotModel& m, const std::vector<ReachSegment>& se
   }
   if (result.min_margin_deg > 1e299) result.min_margin_deg = 0;
   result.ok = true;
+  return result;
+}
+
+// a got further along the job than b (an ok result is as far as it gets).
+bool further(const ReachResult& a, const ReachResult& b) {
+  if (b.ok) return false;
+  return a.ok || a.failed_segment > b.failed_segment || (a.failed_segment == b.failed_segment && a.failed_pose > b.failed_pose);
+}
+
+}  // namespace
+
+ReachResult check_reach(const RobotModel& m, const std::vector<ReachSegment>& segments, const ReachOptions& o) {
+  validate(o);
+  ReachResult result = check_once(m, segments, o);
+  // A joint with more than a full turn of range (UR joints, ABB axes 4 and 6) that runs into a limit may
+  // have started on the wrong turn: start it a turn higher or lower and keep what gets further.
+  ReachOptions shifted = o;
+  for (int attempt = 0; attempt < 3 && !result.ok; ++attempt) {
+    const int j = result.failed_joint;
+    if (j < 0 || result.reason.find("limits") == std::string::npos) break;
+    const JointLimit& lim = m.limits[std::size_t(j)];
+    if (lim.max_rad - lim.min_rad <= 2 * kPi) break;
+    ReachResult best = result;
+    ReachOptions best_options = shifted;
+    for (const double turn : {2 * kPi, -2 * kPi}) {
+      ReachOptions candidate = shifted;
+      candidate.reference[std::size_t(j)] += turn;
+      ReachResult r = check_once(m, segments, candidate);
+      if (further(r, best)) {
+        best = std::move(r);
+        best_options = candidate;
+      }
+    }
+    if (!further(best, result)) break;
+    result = std::move(best);
+    shifted = best_options;
+  }
   return result;
 }
 

@@ -10,6 +10,8 @@
 // nearest to the reference posture, default all zero). Segments follow one another (an approach ends where
 // its pass starts): each segment's first pose must also be a small step from the previous segment's last,
 // so the whole job is one continuous joint-space path, and a change of configuration anywhere is refused.
+// When a joint with more than a full turn of range runs into its limit, the check is repeated with that
+// joint starting a turn higher or lower (a loop winds the wrist by a full turn), up to three times.
 //
 // Units: mm for poses (flange in the base frame), degrees for margins and steps.
 #include <cstddef>
