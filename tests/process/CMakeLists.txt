@@ -4,6 +4,9 @@ deflash_test(test_process
   DEPENDS deflash::process
   LABELS process)
 
+# The configuration keys of the cell (process:, robot.program_format, robot.reach, robot.collision).
+deflash_test(test_process_options SOURCES options_test.cpp DEPENDS deflash::pipeline LABELS process)
+
 # deflash run with a robot in the calibration, as a child process (where tools/deflash is part of the build).
 if(TARGET deflash)
   deflash_test(test_process_cli SOURCES cli_test.cpp
