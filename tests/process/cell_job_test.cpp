@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -61,6 +62,12 @@ TEST(CellJob, AReachableLineIsPlannedCheckedAndProgrammed) {
   EXPECT_GT(job.reach.min_margin_deg, 5);
   ASSERT_EQ(job.programs.size(), 1u);
   EXPECT_EQ(job.programs[0].name, "program.script");
+  // The program starts joint-wise in the configuration the reach check found (rad, 6 decimals).
+  const auto& q0 = job.reach.joints.front().front();
+  char movej[200];
+  std::snprintf(movej, sizeof movej, "  movej([%.6f, %.6f, %.6f, %.6f, %.6f, %.6f], a=0.5, v=0.2)", q0[0], q0[1], q0[2], q0[3],
+                q0[4], q0[5]);
+  EXPECT_NE(job.programs[0].text.find(movej), std::string::npos) << movej;
   // Every joint vector found reproduces its TCP position through the tool.
   const kinematics::RobotModel m = kinematics::robot_model("ur10e");
   for (std::size_t k = 0; k < job.reach.joints.size(); ++k)
@@ -87,6 +94,17 @@ TEST(CellJob, AReachableLineIsPlannedCheckedAndProgrammed) {
   ASSERT_TRUE(abb.reach.ok) << abb.reach.reason;
   ASSERT_EQ(abb.programs.size(), 1u);
   EXPECT_EQ(abb.programs[0].name, "program.mod");
+  // Its MoveAbsJ joints (degrees) put the TCP on the first approach pose (work object = base here).
+  const std::string& mod = abb.programs[0].text;
+  const std::size_t at = mod.find("    MoveAbsJ [[");
+  ASSERT_NE(at, std::string::npos);
+  kinematics::Joints q{};
+  ASSERT_EQ(std::sscanf(mod.c_str() + at, "    MoveAbsJ [[%lf,%lf,%lf,%lf,%lf,%lf]", &q[0], &q[1], &q[2], &q[3], &q[4], &q[5]), 6);
+  for (double& v : q) v *= kPi / 180;
+  const robot::Calibration abb_cell = cell("irb4600-60-2.05", Eigen::Vector3d(1200, -150, 600));
+  const Eigen::Isometry3d tcp = kinematics::forward(kinematics::robot_model("irb4600-60-2.05"), q) *
+                                Eigen::Isometry3d(abb_cell.tool.T_flange_to_tcp);
+  EXPECT_LT((tcp.translation() - abb.tcp_base_mm.front().front()).norm(), 0.01);
 }
 
 TEST(CellJob, AKukaCellGetsAKrlProgram) {
@@ -100,6 +118,7 @@ TEST(CellJob, AKukaCellGetsAKrlProgram) {
   ASSERT_EQ(job.programs.size(), 2u);
   EXPECT_EQ(job.programs[0].name, "program.src");
   EXPECT_NE(job.programs[0].text.find("; robot: kr6-r700-sixx"), std::string::npos);
+  EXPECT_NE(job.programs[0].text.find("\nPTP {A1 "), std::string::npos);
   // Further out than the arm reaches: refused.
   const CellJob far = plan_cell_job(line_path(), steps(), cell("kr6-r700-sixx", Eigen::Vector3d(600, -100, 100)), o, "j", "p");
   EXPECT_FALSE(far.reach.ok);

@@ -160,6 +160,8 @@ CellJob plan_cell_job(const robot::ToolPath& path_scan, const FlashProfile& prof
   info.T_workobject_to_base = calibration.T_workobject_to_base;
   info.T_flange_to_tcp = calibration.tool.T_flange_to_tcp;
   info.tool_mass_kg = calibration.tool.mass_kg;
+  if (!job.reach.joints.empty() && !job.reach.joints.front().empty())
+    info.start_joints_rad.assign(job.reach.joints.front().front().begin(), job.reach.joints.front().front().end());
   const Eigen::Matrix4d T = options.format == ProgramFormat::urscript ? calibration.T_scan_to_base
                                                                       : robot::T_scan_to_workobject(calibration);
   job.programs = write_program(options.format, moves_in_frame(job.plan.moves, T), info);

@@ -120,7 +120,13 @@ std::string write_rapid(const std::vector<Move>& moves, const ProgramInfo& info)
                << "," << tw << "\n";
         break;
       case MoveKind::approach:
-        if (first) body << "    MoveJ " << robtarget(m.poses.front()) << "," << v << ",fine," << tw << "\n";
+        if (first && info.start_joints_rad.size() == 6) {
+          body << "    MoveAbsJ [[";
+          for (std::size_t j = 0; j < 6; ++j) body << (j ? "," : "") << fx(info.start_joints_rad[j] * 180 / kPi, 4);
+          body << "],[9E+09,9E+09,9E+09,9E+09,9E+09,9E+09]]," << v << ",fine," << tw << "\n";
+        } else if (first) {
+          body << "    MoveJ " << robtarget(m.poses.front()) << "," << v << ",fine," << tw << "\n";
+        }
         first = false;
         break;
       case MoveKind::contact: {
@@ -195,7 +201,13 @@ std::vector<ProgramFile> write_krl(const std::vector<Move>& moves, const Program
           src << "LIN " << krl_frame(m.poses[i]) << (i + 1 == m.poses.size() ? "" : " C_DIS") << "\n";
         break;
       case MoveKind::approach:
-        if (first) src << "PTP " << krl_frame(m.poses.front()) << "\n";
+        if (first && info.start_joints_rad.size() == 6) {
+          src << "PTP {A1 " << fx(info.start_joints_rad[0] * 180 / kPi, 4);
+          for (std::size_t j = 1; j < 6; ++j) src << ",A" << j + 1 << " " << fx(info.start_joints_rad[j] * 180 / kPi, 4);
+          src << "}\n";
+        } else if (first) {
+          src << "PTP " << krl_frame(m.poses.front()) << "\n";
+        }
         first = false;
         src << "; approach span " << m.span + 1 << " pass " << m.pass + 1 << "\n";
         vel(m.speed_mm_s);
@@ -258,7 +270,13 @@ std::string write_urscript(const std::vector<Move>& moves, const ProgramInfo& in
             << (i + 1 == m.poses.size() ? "0" : fx(info.air_zone_mm / 1000, 4)) << ")\n";
         break;
       case MoveKind::approach:
-        if (first) o << "  movej(" << ur_pose(m.poses.front()) << ", a=0.5, v=0.2)\n";
+        if (first && info.start_joints_rad.size() == 6) {
+          o << "  movej([";
+          for (std::size_t j = 0; j < 6; ++j) o << (j ? ", " : "") << fx(info.start_joints_rad[j], 6);
+          o << "], a=0.5, v=0.2)\n";
+        } else if (first) {
+          o << "  movej(" << ur_pose(m.poses.front()) << ", a=0.5, v=0.2)\n";
+        }
         first = false;
         o << "  # approach span " << m.span + 1 << " pass " << m.pass + 1 << "\n  zero_ftsensor()\n";
         o << "  movel(" << ur_pose(m.poses.back()) << ", a=0.2, v=" << v << ")\n";

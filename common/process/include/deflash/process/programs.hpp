@@ -36,6 +36,10 @@ struct ProgramInfo {
   int krl_base_index = 1, krl_tool_index = 1;                           // BASE_DATA / TOOL_DATA slots
   double air_zone_mm = 1;                                               // corner zone on air moves
   double contact_zone_mm = 0.5;                                         // and between contact poses
+  // The joints (rad, controller convention) of the first pose as the reach check found them: the first move
+  // goes there joint-wise (RAPID MoveAbsJ, KRL PTP {A1..A6}, URScript movej([..])), so the controller starts
+  // in the configuration that was checked. Empty: the first move goes to the pose (MoveJ / PTP / movej(p)).
+  std::vector<double> start_joints_rad;
 };
 
 struct ProgramFile {
