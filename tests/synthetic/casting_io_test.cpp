@@ -18,8 +18,8 @@ TEST(CastingFiles, RoundTripKeepsEverything) {
   ScratchDir dir;
   const Casting c = generate_casting(test::small_options(3, 20000, 5000));
   write_casting(c, dir.path());
-  EXPECT_EQ(dir.entries(), (std::vector<std::string>{"reference.ply", "reference_points.ply", "scan.pcd",
-                                                     "truth.json", "truth.ply"}));
+  EXPECT_EQ(dir.entries(), (std::vector<std::string>{"reference.ply", "reference_points.ply", "reference_xyz.ply",
+                                                     "scan.pcd", "truth.json", "truth.ply"}));
   const Casting r = read_casting(dir.path());
   EXPECT_EQ(r.T_reference_to_scan, c.T_reference_to_scan);
   EXPECT_EQ(r.z_parting_mm, c.z_parting_mm);
@@ -45,6 +45,10 @@ TEST(CastingFiles, RoundTripKeepsEverything) {
     const Eigen::Vector3d q = geometry::to_eigen(c.reference.points[i]) + Eigen::Vector3d(0.3, -0.2, 0.1);
     EXPECT_EQ(original.signed_distance_mm(q), restored.signed_distance_mm(q));
   }
+  // The plain reference is what users often have: the same points, no normals.
+  const io::ReadResult xyz = io::read_ply(dir.file("reference_xyz.ply"));
+  EXPECT_EQ(xyz.cloud.points, c.reference.points);
+  EXPECT_TRUE(xyz.cloud.attributes.empty());
   // The scan file is what a scanner would deliver: the points, nothing else.
   const io::ReadResult scan = io::read_pcd(dir.file("scan.pcd"));
   EXPECT_EQ(scan.cloud.points, c.scan.points);

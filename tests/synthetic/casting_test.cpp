@@ -25,8 +25,10 @@ Eigen::Vector3d reference_point(const Casting& c, std::size_t i) {
 }
 
 TEST(Casting, ReferencePointsLieOnTheExactSurfaceWithItsNormals) {
-  for (const std::uint32_t seed : {1u, 2u, 3u}) {
-    const Casting c = generate_casting(small_options(seed, 2000, 10000));
+  for (const std::uint32_t seed : {1u, 2u, 3u, 4u}) {
+    CastingOptions options = small_options(seed, 2000, 10000);
+    options.sharp_edges = seed == 4;
+    const Casting c = generate_casting(options);
     const CastingSurface surface(c.shape);
     ASSERT_EQ(c.reference.size(), 10000u);
     EXPECT_EQ(c.reference.frame_id, "reference");
@@ -78,14 +80,48 @@ TEST(Casting, ReferenceIsUniformByArea) {
   }
 }
 
+TEST(Casting, SharpEdgesKeepTheShapeButDropTheFillets) {
+  for (std::uint32_t seed = 1; seed <= 6; ++seed) {
+    CastingOptions options = small_options(seed, 100, 100);
+    const CastingShape filleted = make_casting_shape(options);
+    options.sharp_edges = true;
+    const CastingShape sharp = make_casting_shape(options);
+    EXPECT_GT(filleted.top_fillet_radius_mm, 0) << "seed " << seed;
+    EXPECT_EQ(sharp.top_fillet_radius_mm, 0) << "seed " << seed;
+    for (const Boss& boss : sharp.bosses) EXPECT_EQ(boss.fillet_radius_mm, 0) << "seed " << seed;
+    // The same part otherwise: outline, holes, flash.
+    ASSERT_EQ(sharp.outline.size(), filleted.outline.size());
+    for (std::size_t i = 0; i < sharp.outline.size(); ++i)
+      EXPECT_EQ(sharp.outline[i].start, filleted.outline[i].start) << "seed " << seed;
+    EXPECT_EQ(sharp.holes.size(), filleted.holes.size());
+    EXPECT_EQ(sharp.flash_spans.size(), filleted.flash_spans.size());
+    EXPECT_EQ(sharp.z_parting_mm, filleted.z_parting_mm);
+  }
+  // On a sharp part the top outer edge is a crease: just inside it the top face, just below it the wall.
+  CastingOptions options = small_options(2, 100, 100);
+  options.sharp_edges = true;
+  const CastingShape shape = make_casting_shape(options);
+  const CastingSurface surface(shape);
+  const OutlineSegment& first = shape.outline.front();
+  const Eigen::Vector2d along = (first.end - first.start).normalized(), outward(along.y(), -along.x());
+  const Eigen::Vector2d mid = 0.5 * (first.start + first.end);
+  const double h = shape.height_mm, inset = (h - shape.z_parting_mm) * std::tan(shape.draft_upper_deg * M_PI / 180);
+  const Eigen::Vector2d edge = mid - inset * outward;
+  const geometry::SurfacePoint on_top = surface.closest(Eigen::Vector3d(edge.x() - 0.05 * outward.x(), edge.y() - 0.05 * outward.y(), h + 0.01));
+  EXPECT_GT(on_top.normal.z(), 0.9999);
+  const geometry::SurfacePoint on_wall = surface.closest(Eigen::Vector3d(edge.x() + 0.01 * outward.x(), edge.y() + 0.01 * outward.y(), h - 0.05));
+  EXPECT_LT(std::abs(on_wall.normal.z()), 0.06);
+}
+
 TEST(Casting, MeshIsClosedOutwardAndOnTheSurface) {
-  for (std::uint32_t seed = 1; seed <= 4; ++seed) {
+  for (std::uint32_t seed = 1; seed <= 6; ++seed) {
     CastingOptions options = small_options(seed, 100, 100);
     options.shape = seed % 2 ? CastingOptions::Shape::Lobed : CastingOptions::Shape::RoundedRectangle;
+    options.sharp_edges = seed > 4;
     const CastingShape shape = make_casting_shape(options);
     const TriangleMesh mesh = casting_mesh(shape);
     const CastingSurface surface(shape);
-    EXPECT_GE(mesh.triangles.size(), 10000u) << "seed " << seed;
+    EXPECT_GE(mesh.triangles.size(), options.sharp_edges ? 4000u : 10000u) << "seed " << seed;
     EXPECT_LE(mesh.triangles.size(), 90000u) << "seed " << seed;
     // Watertight and consistently oriented: every directed edge once, and its reverse once.
     std::map<std::pair<std::uint32_t, std::uint32_t>, int> edges;
@@ -105,7 +141,9 @@ TEST(Casting, MeshIsClosedOutwardAndOnTheSurface) {
     for (const auto& [edge, count] : edges)
       if (count != 1 || edges.count({edge.second, edge.first}) == 0) ++unpaired;
     EXPECT_EQ(unpaired, 0u) << "seed " << seed;
-    EXPECT_EQ(outward, mesh.triangles.size()) << "seed " << seed;
+    // A sliver along a sharp crease may have its centroid as near the other face as its own, where the
+    // closest point's normal is either face's.
+    EXPECT_GE(outward + (options.sharp_edges ? 4 : 0), mesh.triangles.size()) << "seed " << seed;
     EXPECT_GT(volume, 0);
     double worst = 0;
     for (const Point3f& v : mesh.vertices) worst = std::max(worst, std::abs(surface.closest(v).signed_distance_mm));

@@ -2,9 +2,9 @@
 //
 //   deflash-synth-casting --out DIR [--seed N] [--scan-points N] [--reference-points N] [--noise MM]
 //                         [--outliers FRACTION] [--top-only] [--no-pose] [--no-flash]
-//                         [--shape random|rounded-rectangle|lobed]
+//                         [--shape random|rounded-rectangle|lobed] [--sharp-edges] [--max-flash-mm MM]
 //
-// Writes DIR/reference.ply (mesh), reference_points.ply, scan.pcd, truth.ply and truth.json (see
+// Writes DIR/reference.ply (mesh), reference_points.ply (with normals), reference_xyz.ply (without), scan.pcd, truth.ply and truth.json (see
 // deflash/synthetic/casting.hpp) and prints a short summary.
 #include <CLI/CLI.hpp>
 
@@ -37,6 +37,10 @@ int main(int argc, char** argv) {
   app.add_flag("--top-only", top_only, "a single view from the part's +Z: no downward-facing surfaces");
   app.add_flag("--no-pose", no_pose, "scan frame = part frame (identity pose)");
   app.add_flag("--no-flash", no_flash, "a clean casting without a flash fin");
+  app.add_flag("--sharp-edges", options.sharp_edges, "sharp edges: no top fillet, no fillets at the bosses' base");
+  app.add_option("--max-flash-mm", options.max_flash_protrusion_mm, "highest flash protrusion allowed, mm")
+      ->capture_default_str()
+      ->check(CLI::Range(0.2, 3.0));
   app.add_option("--shape", shape, "outline shape")
       ->capture_default_str()
       ->check(CLI::IsMember({"random", "rounded-rectangle", "lobed"}));
@@ -76,7 +80,7 @@ int main(int argc, char** argv) {
     std::printf("true pose T_reference_to_scan (rotation %.3f deg, translation [%.3f %.3f %.3f] mm):\n", angle_deg,
                 T(0, 3), T(1, 3), T(2, 3));
     for (int r = 0; r < 4; ++r) std::printf("  [% .9f % .9f % .9f % .6f]\n", T(r, 0), T(r, 1), T(r, 2), T(r, 3));
-    std::printf("wrote %s/{reference.ply, reference_points.ply, scan.pcd, truth.ply, truth.json} (generated in %.0f ms)\n",
+    std::printf("wrote %s/{reference.ply, reference_points.ply, reference_xyz.ply, scan.pcd, truth.ply, truth.json} (generated in %.0f ms)\n",
                 out.c_str(), generate_ms);
   } catch (const Error& e) {
     std::fprintf(stderr, "deflash-synth-casting: %s\n", e.what());

@@ -46,7 +46,8 @@ json options_json(const CastingOptions& o) {
           {"holes", o.holes},
           {"bosses", o.bosses},
           {"flash", o.flash},
-          {"max_flash_protrusion_mm", o.max_flash_protrusion_mm}};
+          {"max_flash_protrusion_mm", o.max_flash_protrusion_mm},
+          {"sharp_edges", o.sharp_edges}};
 }
 
 CastingOptions options_from(const json& j) {
@@ -68,6 +69,7 @@ CastingOptions options_from(const json& j) {
   o.bosses = j.at("bosses").get<int>();
   o.flash = j.at("flash").get<bool>();
   o.max_flash_protrusion_mm = j.at("max_flash_protrusion_mm").get<double>();
+  o.sharp_edges = j.value("sharp_edges", false);  // absent in truth written before sharp edges existed
   return o;
 }
 
@@ -186,6 +188,10 @@ void write_casting(const Casting& casting, const fs::path& dir) {
   mesh_vertices.points = casting.reference_mesh.vertices;
   io::write_ply(mesh_vertices, casting.reference_mesh.triangles, dir / "reference.ply");
   io::write_ply(casting.reference, dir / "reference_points.ply");
+  PointCloud reference_xyz;
+  reference_xyz.frame_id = casting.reference.frame_id;
+  reference_xyz.points = casting.reference.points;
+  io::write_ply(reference_xyz, dir / "reference_xyz.ply");
   io::write_pcd(casting.scan, dir / "scan.pcd", io::PcdFormat::Binary);
 
   PointCloud truth;
@@ -228,6 +234,7 @@ void write_casting(const Casting& casting, const fs::path& dir) {
       {"files",
        {{"reference_mesh", "reference.ply"},
         {"reference_points", "reference_points.ply"},
+        {"reference_points_without_normals", "reference_xyz.ply"},
         {"scan", "scan.pcd"},
         {"truth_points", "truth.ply"}}},
       {"counts",

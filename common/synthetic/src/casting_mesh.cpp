@@ -210,12 +210,14 @@ TriangleMesh casting_mesh(const CastingShape& shape) {
     }
     for (int k = 0; k < steps; ++k) stations.push_back(outline.at_segment(i, outline.segment_length(i) * k / steps));
   }
-  // Profile stations: wall foot, parting line, top of the upper wall, then along the fillet.
+  // Profile stations: wall foot, parting line, top of the upper wall, then along the fillet (if any).
   std::vector<Eigen::Vector2d> profile = {model.outer.primitives[0].p0, model.outer.primitives[1].p0,
-                                          model.outer.primitives[2].p0};
-  const detail::Primitive& fillet = model.outer.primitives[2];
-  const int fillet_steps = steps_for(fillet.r, fillet.dphi);
-  for (int k = 1; k <= fillet_steps; ++k) profile.push_back(fillet.point(static_cast<double>(k) / fillet_steps));
+                                          model.outer.primitives[1].p1};
+  if (model.outer.primitives.size() > 2) {
+    const detail::Primitive& fillet = model.outer.primitives[2];
+    const int fillet_steps = steps_for(fillet.r, fillet.dphi);
+    for (int k = 1; k <= fillet_steps; ++k) profile.push_back(fillet.point(static_cast<double>(k) / fillet_steps));
+  }
   std::vector<std::vector<std::uint32_t>> rings(profile.size());
   for (std::size_t k = 0; k < profile.size(); ++k)
     for (const detail::OutlinePoint& o : stations) {

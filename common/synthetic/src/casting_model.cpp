@@ -354,7 +354,7 @@ CastingSurface::Model::Model(const CastingShape& shape_in) : shape(shape_in), ou
           "casting shape: z_parting_mm must lie in (0, height_mm), is " + std::to_string(s.z_parting_mm));
   require(s.draft_upper_deg >= 0 && s.draft_upper_deg < 30 && s.draft_lower_deg >= 0 && s.draft_lower_deg < 30,
           "casting shape: draft angles must lie in [0, 30) deg");
-  require(s.top_fillet_radius_mm > 0, "casting shape: top_fillet_radius_mm must be > 0");
+  require(s.top_fillet_radius_mm >= 0, "casting shape: top_fillet_radius_mm must be >= 0 (0: a sharp edge)");
   tan_upper = std::tan(s.draft_upper_deg * kDeg);
   tan_lower = std::tan(s.draft_lower_deg * kDeg);
   const double sin_a = std::sin(s.draft_upper_deg * kDeg), cos_a = std::cos(s.draft_upper_deg * kDeg);
@@ -366,9 +366,10 @@ CastingSurface::Model::Model(const CastingShape& shape_in) : shape(shape_in), ou
 
   const double upper_u = -(fillet_top_z - zp) * tan_upper;
   outer.primitives = {Primitive::segment({bottom_u, 0}, {0, zp}),
-                      Primitive::segment({0, zp}, {upper_u, fillet_top_z}),
-                      Primitive::circular({fillet_center_u, h - r}, r, s.draft_upper_deg * kDeg,
-                                          kPi / 2 - s.draft_upper_deg * kDeg)};
+                      Primitive::segment({0, zp}, {upper_u, fillet_top_z})};
+  if (r > 0)
+    outer.primitives.push_back(Primitive::circular({fillet_center_u, h - r}, r, s.draft_upper_deg * kDeg,
+                                                   kPi / 2 - s.draft_upper_deg * kDeg));
   outer.finish();
 
   for (const Hole& hole : s.holes) {

@@ -261,6 +261,12 @@ CastingShape make_casting_shape(const CastingOptions& options) {
       for (FlashSpan& span : shape.flash_spans)
         for (double& p : span.protrusion_mm) p = std::max(std::min(0.2, peak), p * peak / largest);
     }
+    // Sharp edges last, after every draw and check: the same outline, holes, bosses and flash, only the
+    // fillets gone (a part without them fits wherever the filleted one does).
+    if (options.sharp_edges) {
+      shape.top_fillet_radius_mm = 0;
+      for (Boss& boss : shape.bosses) boss.fillet_radius_mm = 0;
+    }
     return shape;
   }
   throw Error("casting shape: no valid shape found for seed " + std::to_string(options.seed));

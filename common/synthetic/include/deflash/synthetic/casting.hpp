@@ -6,7 +6,8 @@
 // (a rounded rectangle with four corner radii, or a lobed shape of convex lobes joined by concave arcs),
 // counter-clockwise seen from +Z. The outline is the parting line at z = z_parting_mm, the widest section:
 // the walls above and below it are drafted inward (ruled surfaces, the outline offset inward by
-// |z - z_parting| * tan(draft)). A quarter-round fillet rounds the top outer edge. The top face carries
+// |z - z_parting| * tan(draft)). A quarter-round fillet rounds the top outer edge, or the edge is sharp
+// (top_fillet_radius_mm = 0, as are the bosses' base fillets: CastingOptions::sharp_edges). The top face carries
 // through holes (vertical cylinders down to the bottom face) and bosses (cylinders standing on the top face,
 // optionally with a concave fillet at their base). Every surface is known exactly, so distances to the
 // body are computed analytically (CastingSurface), never from the mesh or the sampled points.
@@ -79,7 +80,7 @@ struct CastingShape {
   double z_parting_mm = 0;
   double draft_upper_deg = 0;  // wall above the parting line, inward from vertical
   double draft_lower_deg = 0;  // wall below it
-  double top_fillet_radius_mm = 0;
+  double top_fillet_radius_mm = 0;  // 0: a sharp top outer edge
   std::vector<Hole> holes;
   std::vector<Boss> bosses;
   double flash_thickness_mm = 0;
@@ -107,6 +108,10 @@ struct CastingOptions {
   int bosses = -1;           // 0..3; -1: random 1..3
   bool flash = true;         // false: a clean casting (no fin at all)
   double max_flash_protrusion_mm = 3.0;  // in [0.2, 3]; the highest knot is drawn in [0.6, 1] x this
+  // Sharp 90-degree-class edges everywhere: no top fillet, no boss fillets (the draws are made all the same,
+  // so a seed gives the same outline, holes and flash with and without). What a machined or plainly
+  // modelled part has, and what point references scanned from a golden part show.
+  bool sharp_edges = false;
 };
 
 struct Casting {
@@ -167,6 +172,8 @@ class CastingSurface final : public geometry::Surface {
 // Files in `dir` (created if missing):
 //   reference.ply         the mesh: binary PLY, vertices + face lists (frame reference)
 //   reference_points.ply  the sampled reference, binary PLY with float nx, ny, nz
+//   reference_xyz.ply     the same points, x y z only: a reference as users often have it (a scanned golden
+//                         part, a CAD export without normals)
 //   scan.pcd              the scan, binary PCD, x y z only (what a scanner delivers)
 //   truth.ply             the scan points again, in scan order, with float flash (0/1), outlier (0/1),
 //                         height_mm (unit mm)
