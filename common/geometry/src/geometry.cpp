@@ -4,7 +4,6 @@
 #include <limits>
 #include <cmath>
 #include <numeric>
-#include <queue>
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
@@ -12,6 +11,8 @@
 #include "deflash/core/error.hpp"
 #include "deflash/geometry/kd_tree.hpp"
 #include "deflash/geometry/parallel.hpp"
+#include "deflash/geometry/spatial_order.hpp"
+#include "orientation.hpp"
 
 namespace deflash::geometry {
 
@@ -253,24 +254,19 @@ std::vector<Point3f> estimate_normals(const std::vector<Point3f>& points, const 
   return normals;
 }
 
-void orient_towards(std::vector<Point3f>& normals, const std::vector<Point3f>& points, const Eigen::Vector3d& viewpoint) {
-  require(normals.size() == points.size(), "orient normals: one normal per point needed");
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    const Eigen::Vector3d n = to_eigen(normals[i]);
-    if (n.dot(viewpoint - to_eigen(points[i])) < 0) normals[i] = to_point(Eigen::Vector3d(-n));
-  }
-}
-
 void orient_outward(std::vector<Point3f>& normals, const std::vector<Point3f>& points, const KdTree& tree,
                     std::size_t k) {
   require(normals.size() == points.size() && tree.size() == points.size(),
           "orient normals: the tree must hold exactly the points, one normal each");
+  require(k >= 1 && k < 256, "orient normals: k must be in [1, 255]");
   const std::size_t n = points.size();
   std::vector<std::uint32_t> neighbours(n * k, 0);
   std::vector<std::uint8_t> neighbour_count(n, 0);
+  const std::vector<std::uint32_t> order = morton_order(points);  // cache-friendly queries, same results
   parallel_for(n, [&](std::size_t begin, std::size_t end) {
     std::vector<Neighbour> found(k + 1);
-    for (std::size_t i = begin; i < end; ++i) {
+    for (std::size_t position = begin; position < end; ++position) {
+      const std::size_t i = order[position];
       const std::size_t m = tree.k_nearest(points[i], k + 1, found.data());
       std::size_t c = 0;
       for (std::size_t j = 0; j < m && c < k; ++j)
@@ -278,50 +274,7 @@ void orient_outward(std::vector<Point3f>& normals, const std::vector<Point3f>& p
       neighbour_count[i] = static_cast<std::uint8_t>(c);
     }
   });
-  // Prim's maximum spanning tree on |n_i . n_j|: the sign travels first across the flattest connections,
-  // so it turns sharp edges (where a wrong flip is likely) last.
-  std::vector<std::uint8_t> visited(n, 0);
-  std::vector<std::uint32_t> component(n, 0);
-  std::uint32_t components = 0;
-  using Item = std::pair<float, std::pair<std::uint32_t, std::uint32_t>>;  // weight, (from, to)
-  for (std::uint32_t seed = 0; seed < n; ++seed) {
-    if (visited[seed]) continue;
-    const std::uint32_t id = components++;
-    std::priority_queue<Item> queue;
-    visited[seed] = 1;
-    component[seed] = id;
-    auto push_edges = [&](std::uint32_t from) {
-      const Eigen::Vector3f nf = to_eigenf(normals[from]);
-      for (std::size_t j = 0; j < neighbour_count[from]; ++j) {
-        const std::uint32_t to = neighbours[from * k + j];
-        if (!visited[to]) queue.push({std::abs(nf.dot(to_eigenf(normals[to]))), {from, to}});
-      }
-    };
-    push_edges(seed);
-    while (!queue.empty()) {
-      const auto [weight, edge] = queue.top();
-      queue.pop();
-      const auto [from, to] = edge;
-      if (visited[to]) continue;
-      visited[to] = 1;
-      component[to] = id;
-      if (to_eigenf(normals[from]).dot(to_eigenf(normals[to])) < 0)
-        normals[to] = Point3f{-normals[to].x, -normals[to].y, -normals[to].z};
-      push_edges(to);
-    }
-  }
-  std::vector<Eigen::Vector3d> centroid(components, Eigen::Vector3d::Zero());
-  std::vector<std::size_t> count(components, 0);
-  for (std::size_t i = 0; i < n; ++i) {
-    centroid[component[i]] += to_eigen(points[i]);
-    ++count[component[i]];
-  }
-  for (std::uint32_t c = 0; c < components; ++c) centroid[c] /= double(count[c]);
-  std::vector<long long> outward_votes(components, 0);
-  for (std::size_t i = 0; i < n; ++i)
-    outward_votes[component[i]] += to_eigen(normals[i]).dot(to_eigen(points[i]) - centroid[component[i]]) >= 0 ? 1 : -1;
-  for (std::size_t i = 0; i < n; ++i)
-    if (outward_votes[component[i]] < 0) normals[i] = Point3f{-normals[i].x, -normals[i].y, -normals[i].z};
+  detail::orient_over_graph(normals, points, neighbours, neighbour_count, k);
 }
 
 }  // namespace deflash::geometry

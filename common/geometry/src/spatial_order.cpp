@@ -1,4 +1,4 @@
-#include "spatial_order.hpp"
+#include "deflash/geometry/spatial_order.hpp"
 
 #include <algorithm>
 #include <array>
@@ -7,7 +7,7 @@
 
 #include "deflash/geometry/parallel.hpp"
 
-namespace deflash::segmentation::detail {
+namespace deflash::geometry {
 namespace {
 
 // Spreads the low 10 bits of v so that two zero bits separate each: ...b2 0 0 b1 0 0 b0.
@@ -107,4 +107,4 @@ std::vector<std::uint32_t> morton_order(const std::vector<Point3f>& points) {
   return sort_by_cell(points, origin, side > 0 ? 1023.0 / double(side) : 0.0, 0);
 }
 
-}  // namespace deflash::segmentation::detail
+}  // namespace deflash::geometry

@@ -12,7 +12,7 @@
 #include "deflash/geometry/geometry.hpp"
 #include "deflash/geometry/parallel.hpp"
 #include "cell_grid.hpp"
-#include "spatial_order.hpp"
+#include "deflash/geometry/spatial_order.hpp"
 
 namespace deflash::segmentation {
 namespace {
@@ -203,7 +203,7 @@ std::vector<float> PointCloudSurface::signed_distances(const std::vector<Point3f
   }
   // Grid-aligned Morton order: the queries of one cell are consecutive, so a cell's block is gathered
   // once per run of queries instead of once per query.
-  const std::vector<std::uint32_t> order = detail::morton_order(queries, impl.grid.origin_mm(), impl.grid.cell_mm());
+  const std::vector<std::uint32_t> order = geometry::morton_order(queries, impl.grid.origin_mm(), impl.grid.cell_mm());
   std::vector<float> out(queries.size());
   const std::size_t k = impl.k_max;
   geometry::parallel_for(queries.size(), [&](std::size_t begin, std::size_t end) {
@@ -270,7 +270,7 @@ std::vector<float> PointCloudSurface::signed_distances(const std::vector<Point3f
 std::vector<float> signed_distances(const geometry::Surface& surface, const std::vector<Point3f>& points) {
   if (const auto* cloud_surface = dynamic_cast<const PointCloudSurface*>(&surface))
     return cloud_surface->signed_distances(points);
-  const std::vector<std::uint32_t> order = detail::morton_order(points);
+  const std::vector<std::uint32_t> order = geometry::morton_order(points);
   std::vector<float> out(points.size());
   geometry::parallel_for(points.size(), [&](std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i)

@@ -62,11 +62,9 @@ Plane fit_plane(const Point3f* points, std::size_t count, double* curvature = nu
 // cloud); unit length, unoriented. Parallel, deterministic.
 std::vector<Point3f> estimate_normals(const std::vector<Point3f>& points, const KdTree& tree, std::size_t k);
 
-// Flips normals to point away from `viewpoint` ... or towards it: normal . (viewpoint - p) > 0 after.
-void orient_towards(std::vector<Point3f>& normals, const std::vector<Point3f>& points, const Eigen::Vector3d& viewpoint);
-
 // Orients unoriented normals consistently over the surface (propagation along a k-nearest-neighbour
-// graph, preferring nearly parallel neighbours, as in Hoppe et al. 1992), then flips every connected
+// graph along its surest links first, as in Hoppe et al. 1992, with a link measure that also holds across
+// sharp edges: see surface_normals.hpp), then flips every connected
 // piece so that most of its normals point away from the piece's centroid: outward on a closed part.
 void orient_outward(std::vector<Point3f>& normals, const std::vector<Point3f>& points, const KdTree& tree,
                     std::size_t k = 10);

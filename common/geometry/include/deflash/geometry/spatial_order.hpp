@@ -6,7 +6,7 @@
 
 #include "deflash/core/point_cloud.hpp"
 
-namespace deflash::segmentation::detail {
+namespace deflash::geometry {
 
 // A permutation of [0, n): the points sorted by their 30-bit Morton code (10 bits per axis over the
 // points' bounding box), ties in input order. O(n) (radix sort), deterministic.
@@ -17,4 +17,4 @@ std::vector<std::uint32_t> morton_order(const std::vector<Point3f>& points);
 // that, groups of 2^b cells take the cells' place). Points below the origin go to cell 0 of that axis.
 std::vector<std::uint32_t> morton_order(const std::vector<Point3f>& points, const double origin_mm[3], double cell_mm);
 
-}  // namespace deflash::segmentation::detail
+}  // namespace deflash::geometry
