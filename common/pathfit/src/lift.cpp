@@ -21,6 +21,8 @@ void check(const LiftOptions& o) {
   require(o.axial_smoothing_sigma_mm > 0,
           "lift_contour: axial_smoothing_sigma_mm = " + format_number(o.axial_smoothing_sigma_mm) + " mm must be > 0");
   require(o.plane_prior_points > 0, "lift_contour: plane_prior_points = " + format_number(o.plane_prior_points) + " must be > 0");
+  require(o.root_axial_band_mm > 0,
+          "lift_contour: root_axial_band_mm = " + format_number(o.root_axial_band_mm) + " mm must be > 0");
   require(o.max_snap_mm >= 0, "lift_contour: max_snap_mm = " + format_number(o.max_snap_mm) + " mm must be >= 0");
   require(o.snap_iterations >= 1, "lift_contour: snap_iterations = " + std::to_string(o.snap_iterations) + " must be >= 1");
   require(o.snap_tolerance_mm > 0, "lift_contour: snap_tolerance_mm = " + format_number(o.snap_tolerance_mm) + " mm must be > 0");
@@ -32,19 +34,20 @@ void check(const LiftOptions& o) {
 // a window of two smoothing sigmas either side along the contour, times the root count (the weight the smoothing uses).
 template <typename PlaneAxial>
 void replace_with_fin_midplane(const LiftOptions& o, const Contour& contour, const std::vector<std::uint32_t>& owner,
-                               const std::vector<float>& distance, const std::vector<float>& axial,
+                               const std::vector<float>& distance, const std::vector<std::uint8_t>& near_plane,
+                               const std::vector<float>& axial,
                                const PlaneAxial& plane_axial, double spacing, std::vector<double>& root_residual,
                                const std::vector<double>& root_count) {
   const std::size_t m = contour.points_uv.size();
   std::vector<std::size_t> start(m + 1, 0);
   for (std::size_t i = 0; i < owner.size(); ++i)
-    if (distance[i] <= o.midplane_reach_mm) ++start[owner[i] + 1];
+    if (distance[i] <= o.midplane_reach_mm && near_plane[i]) ++start[owner[i] + 1];
   for (std::size_t i = 0; i < m; ++i) start[i + 1] += start[i];
   std::vector<float> residual(start[m]);
   {
     std::vector<std::size_t> fill(start.begin(), start.end() - 1);
     for (std::size_t i = 0; i < owner.size(); ++i)
-      if (distance[i] <= o.midplane_reach_mm)
+      if (distance[i] <= o.midplane_reach_mm && near_plane[i])
         residual[fill[owner[i]]++] = static_cast<float>(axial[i] - plane_axial(contour.points_uv[owner[i]]));
   }
   const long lm = static_cast<long>(m);
@@ -74,6 +77,52 @@ void replace_with_fin_midplane(const LiftOptions& o, const Contour& contour, con
   });
 }
 
+// The parting plane from the flash at the contour (in projection, within midplane_reach_mm): the fin is
+// the densest layer along the axis there, so the plane starts perpendicular to the axis through the
+// densest axial window and is refitted (least squares) to the points within root_axial_band_mm of it
+// until it settles. Flash elsewhere (false specks on an edge above or below, a boss, a hole rim) does not
+// pull it, as it would a least-squares plane through all flash. Falls back to all flash when none lies
+// at the contour.
+geometry::Plane parting_plane(const std::vector<Point3f>& flash, const std::vector<float>& distance,
+                              const ProjectionFrame& frame, const LiftOptions& o) {
+  std::vector<std::uint32_t> at_contour;
+  for (std::size_t i = 0; i < flash.size(); ++i)
+    if (distance[i] <= o.midplane_reach_mm) at_contour.push_back(static_cast<std::uint32_t>(i));
+  if (at_contour.size() < 3) return geometry::fit_plane(flash.data(), flash.size());
+  std::vector<double> along(at_contour.size());
+  for (std::size_t k = 0; k < at_contour.size(); ++k) along[k] = frame.axial(geometry::to_eigen(flash[at_contour[k]]));
+  std::vector<double> sorted = along;
+  std::sort(sorted.begin(), sorted.end());
+  // Densest window of 2 x root_axial_band_mm (two pointers over the sorted axial coordinates).
+  const double window = 2 * o.root_axial_band_mm;
+  std::size_t best_begin = 0, best_count = 0;
+  for (std::size_t begin = 0, end = 0; begin < sorted.size(); ++begin) {
+    while (end < sorted.size() && sorted[end] - sorted[begin] <= window) ++end;
+    if (end - begin > best_count) {
+      best_count = end - begin;
+      best_begin = begin;
+    }
+  }
+  geometry::Plane plane;
+  plane.normal = frame.axis;
+  plane.point = frame.origin + sorted[best_begin + best_count / 2] * frame.axis;
+  constexpr int kRefits = 4;  // the inlier set stops changing after two or three
+  std::vector<std::uint32_t> inliers;
+  for (int iteration = 0; iteration < kRefits; ++iteration) {
+    inliers.clear();
+    for (std::uint32_t i : at_contour)
+      if (std::abs(plane.signed_distance(geometry::to_eigen(flash[i]))) <= o.root_axial_band_mm) inliers.push_back(i);
+    if (inliers.size() < 3) break;
+    geometry::Plane refit = geometry::fit_plane(flash, inliers.data(), inliers.size());
+    if (refit.normal.dot(frame.axis) < 0) refit.normal = -refit.normal;
+    // A layer of fin points only a few tenths thick over a short span can tilt the fit: keep the last
+    // plane that is within 45 degrees of perpendicular to the axis.
+    if (refit.normal.dot(frame.axis) < std::cos(M_PI / 4)) break;
+    plane = refit;
+  }
+  return plane;
+}
+
 }  // namespace
 
 LiftedContour lift_contour(const Contour& contour, const ProjectionFrame& frame, const std::vector<Point3f>& flash,
@@ -88,18 +137,6 @@ LiftedContour lift_contour(const Contour& contour, const ProjectionFrame& frame,
                                  " flash points; the flash root and parting plane need at least 3)");
 
   LiftedContour out;
-  // Parting plane through all flash: where no flash touches the contour, the path runs on it.
-  out.parting_plane_scan = geometry::fit_plane(flash.data(), flash.size());
-  const double n_axis = out.parting_plane_scan.normal.dot(frame.axis);
-  require(std::abs(n_axis) > 0.1, "lift_contour: the plane fitted through the flash is nearly parallel to the part axis "
-                                  "(|normal . axis| = " + format_number(std::abs(n_axis)) + "): flash and axis do not match");
-  const auto& plane = out.parting_plane_scan;
-  auto plane_axial = [&](const Eigen::Vector2d& uv) {
-    // Solve normal . (origin + u U + v V + a A - point) = 0 for a.
-    const Eigen::Vector3d base = frame.point(uv, 0.0);
-    return plane.normal.dot(plane.point - base) / n_axis;
-  };
-
   // Each flash point to its nearest contour point (in projection).
   std::vector<Point3f> contour_pts(m);
   for (std::size_t i = 0; i < m; ++i)
@@ -119,13 +156,30 @@ LiftedContour lift_contour(const Contour& contour, const ProjectionFrame& frame,
     }
   });
 
+  // The parting plane: where no flash touches the contour, the path runs on it, and root evidence far
+  // from it (specks on an edge above or below the fin) is not the fin's.
+  out.parting_plane_scan = parting_plane(flash, distance, frame, o);
+  const double n_axis = out.parting_plane_scan.normal.dot(frame.axis);
+  require(std::abs(n_axis) > 0.1, "lift_contour: the plane fitted through the flash is nearly parallel to the part axis "
+                                  "(|normal . axis| = " + format_number(std::abs(n_axis)) + "): flash and axis do not match");
+  const auto& plane = out.parting_plane_scan;
+  auto plane_axial = [&](const Eigen::Vector2d& uv) {
+    // Solve normal . (origin + u U + v V + a A - point) = 0 for a.
+    const Eigen::Vector3d base = frame.point(uv, 0.0);
+    return plane.normal.dot(plane.point - base) / n_axis;
+  };
+  // Root evidence: flash at the contour (in projection) and near the parting plane (along the axis).
+  std::vector<std::uint8_t> near_plane(nf);
+  for (std::size_t i = 0; i < nf; ++i)
+    near_plane[i] = std::abs(axial[i] - plane_axial(contour.points_uv[owner[i]])) <= o.root_axial_band_mm ? 1 : 0;
+
   // Per contour point: root sums (residual to the plane) and the attributed heights (CSR by owner).
   std::vector<double> root_residual(m, 0.0), root_count(m, 0.0);
   std::vector<std::size_t> start(m + 1, 0);
   for (std::size_t i = 0; i < nf; ++i) {
     if (distance[i] > o.height_reach_mm) continue;
     ++start[owner[i] + 1];
-    if (distance[i] <= o.root_band_mm) {
+    if (distance[i] <= o.root_band_mm && near_plane[i]) {
       root_residual[owner[i]] += axial[i] - plane_axial(contour.points_uv[owner[i]]);
       root_count[owner[i]] += 1;
     }
@@ -136,7 +190,7 @@ LiftedContour lift_contour(const Contour& contour, const ProjectionFrame& frame,
   const long lm = static_cast<long>(m);
   auto wrap = [lm](long i) { return static_cast<std::size_t>(((i % lm) + lm) % lm); };
   if (o.root_height == RootHeight::fin_midplane) {
-    replace_with_fin_midplane(o, contour, owner, distance, axial, plane_axial, spacing, root_residual, root_count);
+    replace_with_fin_midplane(o, contour, owner, distance, near_plane, axial, plane_axial, spacing, root_residual, root_count);
     // The plane through all flash leans towards the faces that were scanned (the upper one in a view from
     // above); move it to the fin's middle, so spans without flash follow the parting plane as well.
     double residual_sum = 0, count_sum = 0;

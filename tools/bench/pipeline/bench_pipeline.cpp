@@ -1,14 +1,20 @@
-// Accuracy and time of the in-process pipeline on generated castings, against their ground truth.
+// Robustness and time of the in-process pipeline (the code `deflash run` runs) on generated castings,
+// against their ground truth, class by class.
 //
-//   bench_pipeline [--seeds N] [--scan-points N] [--reference-points N] [--top-only] [--points-reference]
+//   bench_pipeline [--class NAME]... [--seeds N] [--first-seed S] [--scan-points N] [--reference-points N]
+//                  [--config FILE] [--rows]
 //
-// Each seed is a different part (shape, features, flash) in a random pose over the full rotation range.
-// Prints one markdown row per seed and the worst case; time per stage is the pipeline's own (reference
-// preparation, which a cell does once per part number, is timed separately as "prepare").
+// A class fixes what kind of part and reference it is (edges, reference kind, view, flash); each seed is a
+// different part of that class (shape, features, flash) in a random pose over the full rotation range.
+// Prints, per class, the worst case of every figure (worst first: the row a user would meet), and with
+// --rows one row per part. Reference preparation (once per part number in a cell) is timed apart from the
+// run. A valid casting refused, or a clean one given a path, counts as a refusal / a false path.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <map>
 #include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
@@ -19,76 +25,173 @@
 
 namespace {
 
-double timing(const deflash::pipeline::Report& report, const std::string& stage) {
+namespace pipeline = deflash::pipeline;
+namespace synthetic = deflash::synthetic;
+
+double timing(const pipeline::Report& report, const std::string& stage) {
   for (const auto& [name, ms] : report.timings_ms)
     if (name == stage) return ms;
   return 0;
 }
 
+enum class ReferenceKind { Mesh, PointsWithNormals, PointsWithoutNormals };
+
+struct PartClass {
+  std::string name;
+  bool sharp_edges = false;
+  ReferenceKind reference = ReferenceKind::PointsWithoutNormals;
+  bool top_only = false;
+  bool flash = true;
+  double noise_sigma_mm = 0.02;
+  double outlier_fraction = 0.001;
+  double max_flash_mm = 3.0;
+};
+
+// The family of parts a user meets. Names are stable (scripts and docs/benchmarks.md use them).
+const std::vector<PartClass>& classes() {
+  static const std::vector<PartClass> all = {
+      {"filleted-mesh", false, ReferenceKind::Mesh},
+      {"filleted-points-normals", false, ReferenceKind::PointsWithNormals},
+      {"filleted-points-xyz", false, ReferenceKind::PointsWithoutNormals},
+      {"sharp-mesh", true, ReferenceKind::Mesh},
+      {"sharp-points-xyz", true, ReferenceKind::PointsWithoutNormals},
+      {"sharp-points-xyz-top-only", true, ReferenceKind::PointsWithoutNormals, true, true, 0.05, 0.002},
+      {"sharp-points-xyz-clean", true, ReferenceKind::PointsWithoutNormals, false, false},
+      {"sharp-points-xyz-residual", true, ReferenceKind::PointsWithoutNormals, false, true, 0.02, 0.001, 0.2},
+  };
+  return all;
+}
+
+struct Worst {
+  int parts = 0, refused = 0, false_paths = 0;
+  double rotation_deg = 0, translation_mm = 0, precision = 1, recall = 1, height_mae_mm = 0;
+  double path_mean_mm = 0, path_max_mm = 0, e_rms_mm = 0, prepare_ms = 0, run_ms = 0;
+  std::size_t false_regions = 0;
+  std::string worst_refusal;
+};
+
+// Regions whose points are mostly not on the fin: flash a robot would grind where there is none.
+std::size_t false_regions(const pipeline::Result& result, const synthetic::Casting& casting) {
+  std::size_t count = 0;
+  for (const auto& region : result.segmentation->regions) {
+    std::size_t on_fin = 0;
+    for (std::uint32_t i : region.points) on_fin += casting.is_flash[i];
+    if (2 * on_fin < region.points.size()) ++count;
+  }
+  return count;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"Pipeline accuracy and time against generated ground truth"};
-  int seeds = 5;
+  CLI::App app{"Pipeline robustness and time against generated ground truth, per class of part"};
+  std::vector<std::string> wanted;
+  int seeds = 20, first_seed = 1;
   std::size_t scan_points = 600000, reference_points = 200000;
-  bool top_only = false, points_reference = false;
-  app.add_option("--seeds", seeds, "Parts (seeds 1..N)");
-  app.add_option("--scan-points", scan_points);
-  app.add_option("--reference-points", reference_points);
-  app.add_flag("--top-only", top_only, "Single view from the part's top");
-  app.add_flag("--points-reference", points_reference, "Reference as the sampled point cloud instead of the mesh");
+  bool rows = false;
   std::string config;
+  std::vector<std::string> names;
+  for (const PartClass& c : classes()) names.push_back(c.name);
+  app.add_option("--class", wanted, "Classes to run (default: all)")->check(CLI::IsMember(names));
+  app.add_option("--seeds", seeds, "Parts per class")->capture_default_str();
+  app.add_option("--first-seed", first_seed, "First seed")->capture_default_str();
+  app.add_option("--scan-points", scan_points)->capture_default_str();
+  app.add_option("--reference-points", reference_points)->capture_default_str();
   app.add_option("--config", config, "Pipeline configuration (YAML)");
+  app.add_flag("--rows", rows, "One row per part as well");
   CLI11_PARSE(app, argc, argv);
 
-  namespace pipeline = deflash::pipeline;
-  pipeline::PipelineOptions options = config.empty() ? pipeline::PipelineOptions{} : pipeline::load_options(config);
-  options.reference.mesh_sample_points = reference_points;
-  std::printf("| seed | rot err ° | trans err mm | precision | recall | height MAE mm | path mean mm | E_rms mm | "
-              "prepare ms | registration | segmentation | contour | fit+valid | total ms |\n"
-              "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
-  double worst_rotation = 0, worst_translation = 0, worst_precision = 1, worst_recall = 1, worst_height = 0,
-         worst_path = 0, worst_rms = 0, worst_total = 0;
-  for (int seed = 1; seed <= seeds; ++seed) {
-    deflash::synthetic::CastingOptions casting_options;
-    casting_options.seed = std::uint32_t(seed);
-    casting_options.scan_points = scan_points;
-    casting_options.reference_points = reference_points;
-    if (top_only) casting_options.visibility = deflash::synthetic::CastingOptions::Visibility::TopOnly;
-    const auto casting = deflash::synthetic::generate_casting(casting_options);
+  const pipeline::PipelineOptions base = config.empty() ? pipeline::PipelineOptions{} : pipeline::load_options(config);
+  std::map<std::string, Worst> worst;
+  if (rows)
+    std::printf("| class | seed | rot err ° | trans err mm | precision | recall | false regions | height MAE mm | "
+                "path mean mm | path max mm | E_rms mm | prepare ms | run ms | outcome |\n"
+                "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|\n");
+  for (const PartClass& part_class : classes()) {
+    if (!wanted.empty() && std::find(wanted.begin(), wanted.end(), part_class.name) == wanted.end()) continue;
+    Worst& w = worst[part_class.name];
+    for (int seed = first_seed; seed < first_seed + seeds; ++seed) {
+      synthetic::CastingOptions casting_options;
+      casting_options.seed = std::uint32_t(seed);
+      casting_options.scan_points = scan_points;
+      casting_options.reference_points = reference_points;
+      casting_options.sharp_edges = part_class.sharp_edges;
+      casting_options.flash = part_class.flash;
+      casting_options.noise_sigma_mm = part_class.noise_sigma_mm;
+      casting_options.outlier_fraction = part_class.outlier_fraction;
+      casting_options.max_flash_protrusion_mm = part_class.max_flash_mm;
+      if (part_class.top_only) casting_options.visibility = synthetic::CastingOptions::Visibility::TopOnly;
+      const synthetic::Casting casting = synthetic::generate_casting(casting_options);
 
-    const auto start = std::chrono::steady_clock::now();
-    const auto reference = points_reference ? pipeline::make_reference(casting.reference, options, "points")
-                                            : pipeline::make_reference(casting.reference_mesh, options, "mesh");
-    const double prepare_ms =
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-    const auto result = pipeline::run(*reference, casting.scan, options);
-    if (!result.ok() || !result.path) {
-      std::printf("| %d | FAILED at %s: %s |\n", seed, result.report.failed_stage.c_str(), result.report.failure.c_str());
-      worst_precision = 0;
-      continue;
+      pipeline::PipelineOptions options = base;
+      options.reference.mesh_sample_points = reference_points;
+      deflash::PointCloud xyz;
+      xyz.frame_id = casting.reference.frame_id;
+      xyz.points = casting.reference.points;
+      const auto start = std::chrono::steady_clock::now();
+      const pipeline::ReferenceHandle reference =
+          part_class.reference == ReferenceKind::Mesh ? pipeline::make_reference(casting.reference_mesh, options, "mesh")
+          : part_class.reference == ReferenceKind::PointsWithNormals
+              ? pipeline::make_reference(casting.reference, options, "points")
+              : pipeline::make_reference(xyz, options, "points-xyz");
+      const double prepare_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+      const pipeline::Result result = pipeline::run(*reference, casting.scan, options);
+      ++w.parts;
+      w.prepare_ms = std::max(w.prepare_ms, prepare_ms);
+      w.run_ms = std::max(w.run_ms, timing(result.report, "total"));
+      if (!result.ok()) {
+        ++w.refused;
+        w.worst_refusal = "seed " + std::to_string(seed) + " at " + result.report.failed_stage + ": " + result.report.failure;
+        if (rows)
+          std::printf("| %s | %d | refused at %s: %s |\n", part_class.name.c_str(), seed,
+                      result.report.failed_stage.c_str(), result.report.failure.c_str());
+        continue;
+      }
+      const bool has_path = result.path.has_value();
+      if (!part_class.flash && has_path) ++w.false_paths;
+      if (part_class.flash && !has_path) {
+        ++w.refused;
+        w.worst_refusal = "seed " + std::to_string(seed) + ": no path (" + result.report.note + ")";
+      }
+      const auto samples = has_path ? deflash::pathfit::sample(*result.path, 20) : std::vector<Eigen::Vector3d>{};
+      const auto score = deflash::evaluation::score_casting(casting, result.report.registration->transform_reference_to_scan,
+                                                            result.segmentation->flash, result.signed_distance_mm, samples,
+                                                            options.segmentation.tolerance_mm);
+      const std::size_t wrong_regions = false_regions(result, casting);
+      const double e_rms = has_path ? result.report.path->validation.e_rms_mm : 0;
+      w.rotation_deg = std::max(w.rotation_deg, score.rotation_error_deg);
+      w.translation_mm = std::max(w.translation_mm, score.translation_error_mm);
+      if (part_class.flash) {
+        w.precision = std::min(w.precision, score.precision);
+        w.recall = std::min(w.recall, score.recall);
+        w.height_mae_mm = std::max(w.height_mae_mm, score.height_mean_abs_error_mm);
+      }
+      w.false_regions = std::max(w.false_regions, wrong_regions);
+      w.path_mean_mm = std::max(w.path_mean_mm, score.path_mean_distance_mm);
+      w.path_max_mm = std::max(w.path_max_mm, score.path_max_distance_mm);
+      w.e_rms_mm = std::max(w.e_rms_mm, e_rms);
+      if (rows)
+        std::printf("| %s | %d | %.4f | %.4f | %.4f | %.4f | %zu | %.4f | %.4f | %.4f | %.4f | %.0f | %.0f | %s |\n",
+                    part_class.name.c_str(), seed, score.rotation_error_deg, score.translation_error_mm, score.precision,
+                    score.recall, wrong_regions, score.height_mean_abs_error_mm, score.path_mean_distance_mm,
+                    score.path_max_distance_mm, e_rms, prepare_ms, timing(result.report, "total"),
+                    has_path ? "path" : "no path");
+      std::fflush(stdout);
     }
-    const auto score = deflash::evaluation::score_casting(
-        casting, result.report.registration->transform_reference_to_scan, result.segmentation->flash,
-        result.signed_distance_mm, deflash::pathfit::sample(*result.path, 20), options.segmentation.tolerance_mm);
-    const auto& v = result.report.path->validation;
-    const double total = timing(result.report, "total");
-    std::printf("| %d | %.5f | %.5f | %.4f | %.4f | %.4f | %.4f | %.4f | %.0f | %.0f | %.0f | %.0f | %.0f | %.0f |\n", seed,
-                score.rotation_error_deg, score.translation_error_mm, score.precision, score.recall,
-                score.height_mean_abs_error_mm, score.path_mean_distance_mm, v.e_rms_mm, prepare_ms,
-                timing(result.report, "registration"), timing(result.report, "segmentation") + timing(result.report, "heights"),
-                timing(result.report, "contour"), timing(result.report, "fit") + timing(result.report, "validation"), total);
-    std::fflush(stdout);
-    worst_rotation = std::max(worst_rotation, score.rotation_error_deg);
-    worst_translation = std::max(worst_translation, score.translation_error_mm);
-    worst_precision = std::min(worst_precision, score.precision);
-    worst_recall = std::min(worst_recall, score.recall);
-    worst_height = std::max(worst_height, score.height_mean_abs_error_mm);
-    worst_path = std::max(worst_path, score.path_mean_distance_mm);
-    worst_rms = std::max(worst_rms, v.e_rms_mm);
-    worst_total = std::max(worst_total, total);
   }
-  std::printf("| worst | %.5f | %.5f | %.4f | %.4f | %.4f | %.4f | %.4f | | | | | | %.0f |\n", worst_rotation,
-              worst_translation, worst_precision, worst_recall, worst_height, worst_path, worst_rms, worst_total);
+  std::printf("\n| class | parts | refused | false paths | rot err ° | trans err mm | precision | recall | false regions | "
+              "height MAE mm | path mean mm | path max mm | E_rms mm | prepare ms | run ms |\n"
+              "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+  for (const PartClass& part_class : classes()) {
+    const auto it = worst.find(part_class.name);
+    if (it == worst.end()) continue;
+    const Worst& w = it->second;
+    std::printf("| %s | %d | %d | %d | %.4f | %.4f | %.4f | %.4f | %zu | %.4f | %.4f | %.4f | %.4f | %.0f | %.0f |\n",
+                part_class.name.c_str(), w.parts, w.refused, w.false_paths, w.rotation_deg, w.translation_mm, w.precision,
+                w.recall, w.false_regions, w.height_mae_mm, w.path_mean_mm, w.path_max_mm, w.e_rms_mm, w.prepare_ms,
+                w.run_ms);
+  }
+  for (const auto& [name, w] : worst)
+    if (!w.worst_refusal.empty()) std::printf("%s: last refusal: %s\n", name.c_str(), w.worst_refusal.c_str());
   return 0;
 }

@@ -44,6 +44,9 @@ struct LiftOptions {
   double plane_prior_points = 1.0;
   RootHeight root_height = RootHeight::fin_midplane;
   double midplane_reach_mm = 5.0;  // fin_midplane: flash this close to the contour (in projection) counts
+  // Root evidence (and the fin's extent for fin_midplane) only from flash within this distance of the
+  // parting plane: specks on the edges above and below the fin are not its root.
+  double root_axial_band_mm = 1.5;
   // Snapping onto the body surface (when a closest-point function is given): along the in-plane normal,
   // at most max_snap_mm (0 = 4 raster pixels), Newton steps on the tangent plane until a step < snap_tolerance_mm.
   double max_snap_mm = 0;
@@ -64,7 +67,7 @@ struct LiftedContour {
   std::size_t root_touched_count = 0;
   std::size_t snapped_count = 0;
   std::size_t snap_failed_count = 0;          // surface not found within max_snap_mm: raster point kept
-  geometry::Plane parting_plane_scan;         // least-squares plane through all flash points
+  geometry::Plane parting_plane_scan;         // through the fin at the contour (robust), normal towards +axis
   std::size_t flash_points_attributed = 0;    // within height_reach_mm of the contour
 };
 

@@ -39,6 +39,12 @@ struct ValidationOptions {
   // The gate: a path whose E_max exceeds it is not used (checked by the caller). Grinding wheels are positioned
   // to a few tenths of a millimetre; a fit that strays further follows something other than the contour.
   double max_error_mm = 0.5;
+  // Gates on evidence the path was not fitted to (check_path_evidence, evidence.hpp): how far it may leave
+  // the parting plane fitted to the fin (along the axis), how much longer it may be than the part's
+  // outline on that plane (relative), and how far from the registered reference surface it may run.
+  double max_parting_distance_mm = 1.0;
+  double max_length_excess = 0.03;
+  double max_off_body_mm = 0.3;
 };
 
 struct Validation {
