@@ -70,6 +70,7 @@ class Registration final : public StageHandler {
       fill(aligned.job, input.job, kept);
       dds::copy_bounded(aligned.reference_kind, report.reference_kind, "AlignedScan.reference_kind");
       aligned.reference_points = static_cast<std::uint32_t>(report.reference_points);
+      aligned.reference_normals_estimated = report.reference_normals_estimated;
       fill(aligned.T_reference_to_scan, report.registration->transform_reference_to_scan);
       fill(aligned.quality, *report.registration, kept);
       bus::fill(aligned.scan, input.scan, kept);  // forwarded as it came

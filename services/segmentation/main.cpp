@@ -86,6 +86,7 @@ class Segmentation final : public StageHandler {
       fill(message.job, input.job, kept);
       dds::copy_bounded(message.reference_kind, report.reference_kind, "FlashReport.reference_kind");
       message.reference_points = static_cast<std::uint32_t>(report.reference_points);
+      message.reference_normals_estimated = report.reference_normals_estimated;
       fill(message.T_reference_to_scan, report.registration->transform_reference_to_scan);
       fill(message.registration, *report.registration, kept);
       message.scan_points = static_cast<std::uint32_t>(report.scan_points);

@@ -9,11 +9,13 @@
 #include "deflash/core/stopwatch.hpp"
 #include "deflash/geometry/geometry.hpp"
 #include "deflash/geometry/kd_tree.hpp"
+#include "deflash/geometry/surface_normals.hpp"
 #include "deflash/io/file_format.hpp"
 #include "deflash/io/point_cloud_io.hpp"
 #include "deflash/io/stl.hpp"
 #include "deflash/mesh/mesh_surface.hpp"
 #include "deflash/mesh/sampling.hpp"
+#include "deflash/pathfit/evidence.hpp"
 #include "deflash/pipeline/summary.hpp"
 
 namespace deflash::pipeline {
@@ -48,7 +50,7 @@ ReferenceHandle finish(std::unique_ptr<ReferenceModel> model, const PipelineOpti
 }
 
 // Normals of a point reference: taken from nx/ny/nz when the file has them (CAD exports usually do),
-// else fitted (PCA) and oriented outward.
+// else estimated and oriented outward.
 std::vector<Point3f> reference_normals(const PointCloud& cloud, const PipelineOptions& options, bool& estimated) {
   const PointAttribute* nx = cloud.find_attribute("nx");
   const PointAttribute* ny = cloud.find_attribute("ny");
@@ -63,11 +65,14 @@ std::vector<Point3f> reference_normals(const PointCloud& cloud, const PipelineOp
     }
     return normals;
   }
+  // Estimated once per reference (a cell caches the prepared reference), respecting sharp edges: a
+  // chamfered normal at an edge would pass both faces into the local plane and read the edge as flash.
   estimated = true;
   const geometry::KdTree tree(cloud.points);
-  normals = geometry::estimate_normals(cloud.points, tree, options.reference.normal_neighbours);
-  geometry::orient_outward(normals, cloud.points, tree);
-  return normals;
+  geometry::SurfaceNormalOptions normal_options;
+  normal_options.plane_neighbours = options.reference.normal_neighbours;
+  normal_options.orientation_neighbours = std::min(normal_options.orientation_neighbours, normal_options.plane_neighbours - 1);
+  return geometry::estimate_surface_normals(cloud.points, tree, normal_options).normals;
 }
 
 // The axis-perpendicular direction of the projection, fixed to the part: images of different scans of the
@@ -176,6 +181,7 @@ Result begin_run(const ReferenceModel& reference, PointCloud scan) {
   Result result;
   result.report.reference_file = reference.info.file;
   result.report.reference_kind = reference.info.kind;
+  result.report.reference_normals_estimated = reference.info.normals_estimated;
   result.report.reference_points = reference.info.points;
   result.report.scan_points = scan.size();
   result.scan = std::move(scan);
@@ -259,17 +265,17 @@ bool fit_path(const ReferenceModel& reference, const std::vector<Point3f>& body_
   const PointAttribute* height = flash_scan.find_attribute("height");
   require(height != nullptr, "fit_path: the flash cloud has no 'height' attribute");
 
+  // The registered reference surface, in the scan frame.
+  const Eigen::Matrix3d R = T_reference_to_scan.topLeftCorner<3, 3>();
+  const pathfit::ClosestOnBody closest_on_body = [&](const Eigen::Vector3d& p_scan) {
+    geometry::SurfacePoint hit = reference.surface->closest(geometry::apply(T_scan_to_reference, geometry::to_point(p_scan)));
+    hit.point = R * hit.point + T_reference_to_scan.topRightCorner<3, 1>();
+    hit.normal = R * hit.normal;
+    return hit;
+  };
   // Contour of the body, lifted onto the fin's middle and snapped onto the registered reference surface.
   if (!run_stage(result, "contour", [&] {
         result.contour = pathfit::trace_body_contour(body_scan, result.projection, options.contour);
-        const Eigen::Matrix3d R = T_reference_to_scan.topLeftCorner<3, 3>();
-        const pathfit::ClosestOnBody closest_on_body = [&](const Eigen::Vector3d& p_scan) {
-          geometry::SurfacePoint hit =
-              reference.surface->closest(geometry::apply(T_scan_to_reference, geometry::to_point(p_scan)));
-          hit.point = R * hit.point + T_reference_to_scan.topRightCorner<3, 1>();
-          hit.normal = R * hit.normal;
-          return hit;
-        };
         result.lifted = pathfit::lift_contour(*result.contour, result.projection, flash_scan.points, height->values,
                                               options.lift, options.snap_contour_to_reference ? &closest_on_body : nullptr);
       }))
@@ -286,13 +292,18 @@ bool fit_path(const ReferenceModel& reference, const std::vector<Point3f>& body_
     return false;
 
   pathfit::Validation validation;
+  pathfit::PathEvidence evidence;
   if (!run_stage(result, "validation", [&] {
         validation = pathfit::validate_path(curve, split.verification_points, options.validation);
-        // The gate: a path that strays from the contour it was fitted to would grind the wrong place.
+        // The gates: a path that strays from the contour it was fitted to, or a contour that strays from
+        // the parting line, the outline or the body, would grind the wrong place.
         require(validation.e_max_mm <= options.validation.max_error_mm,
                 "the path deviates up to " + format_fixed(validation.e_max_mm, 4) +
                     " mm (E_max) from the verification points, above the limit of " +
                     format_number(options.validation.max_error_mm) + " mm (validation.max_error_mm)");
+        evidence = pathfit::check_path_evidence(curve, *result.contour, *result.lifted, result.projection,
+                                                &closest_on_body, options.validation);
+        require(evidence.passed, evidence.failure);
       }))
     return false;
 
@@ -316,6 +327,11 @@ bool fit_path(const ReferenceModel& reference, const std::vector<Point3f>& body_
   path.validation.e_avg_mm = validation.e_avg_mm;
   path.validation.e_rms_mm = validation.e_rms_mm;
   path.validation.e_max_mm = validation.e_max_mm;
+  path.validation.parting_distance_max_mm = evidence.parting_distance_max_mm;
+  path.validation.parting_distance_rms_mm = evidence.parting_distance_rms_mm;
+  path.validation.outline_length_mm = evidence.outline_length_mm;
+  path.validation.length_excess = evidence.length_excess;
+  path.validation.off_body_max_mm = evidence.off_body_max_mm;
   result.fitting_points_scan = split.fitting_points;
   result.path = std::move(curve);
   return true;

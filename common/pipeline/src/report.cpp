@@ -77,7 +77,12 @@ Json path(const PathReport& p) {
               {"validation", {{"verification_points", p.validation.verification_points},
                               {"e_avg_mm", p.validation.e_avg_mm},
                               {"e_rms_mm", p.validation.e_rms_mm},
-                              {"e_max_mm", p.validation.e_max_mm}}}};
+                              {"e_max_mm", p.validation.e_max_mm},
+                              {"parting_distance_max_mm", p.validation.parting_distance_max_mm},
+                              {"parting_distance_rms_mm", p.validation.parting_distance_rms_mm},
+                              {"outline_length_mm", p.validation.outline_length_mm},
+                              {"length_excess", p.validation.length_excess},
+                              {"off_body_max_mm", p.validation.off_body_max_mm}}}};
 }
 
 }  // namespace
@@ -86,7 +91,8 @@ std::string to_json(const Report& report) {
   Json out{{"schema", kReportSchema}, {"status", report.status}};
   if (report.status != "ok") out["failure"] = {{"stage", report.failed_stage}, {"reason", report.failure}};
   if (!report.note.empty()) out["note"] = report.note;
-  out["inputs"] = {{"reference", {{"file", report.reference_file}, {"kind", report.reference_kind}, {"points", report.reference_points}}},
+  out["inputs"] = {{"reference", {{"file", report.reference_file}, {"kind", report.reference_kind}, {"points", report.reference_points},
+                                 {"normals", report.reference_kind == "mesh" ? "mesh" : report.reference_normals_estimated ? "estimated" : "given"}}},
                    {"scan", {{"file", report.scan_file}, {"points", report.scan_points}}}};
   if (report.registration) out["registration"] = registration(*report.registration);
   if (report.flash) out["flash"] = flash(*report.flash);

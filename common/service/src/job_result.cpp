@@ -24,6 +24,7 @@ void JobResult::add(const deflash_bus_AlignedScan& m) {
   have_aligned_ = true;
   job_ = job_info(m.job_id, m.job);
   report_.reference_kind = dds::bounded_view(m.reference_kind);
+  report_.reference_normals_estimated = m.reference_normals_estimated;
   report_.reference_points = m.reference_points;
   report_.registration = registration_of(m.T_reference_to_scan, m.quality);
   if (timings_from_ < 1) timings_ = timings_of(m.timings), timings_from_ = 1;
@@ -34,6 +35,7 @@ void JobResult::add(const deflash_bus_FlashReport& m) {
   have_flash_ = true;
   job_ = job_info(m.job_id, m.job);
   report_.reference_kind = dds::bounded_view(m.reference_kind);
+  report_.reference_normals_estimated = m.reference_normals_estimated;
   report_.reference_points = m.reference_points;
   report_.scan_points = m.scan_points;
   report_.registration = registration_of(m.T_reference_to_scan, m.registration);

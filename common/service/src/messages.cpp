@@ -199,6 +199,11 @@ void fill_path(deflash_bus_GrindingPath& m, const pipeline::PathReport& p, dds::
   m.e_avg_mm = p.validation.e_avg_mm;
   m.e_rms_mm = p.validation.e_rms_mm;
   m.e_max_mm = p.validation.e_max_mm;
+  m.parting_distance_max_mm = p.validation.parting_distance_max_mm;
+  m.parting_distance_rms_mm = p.validation.parting_distance_rms_mm;
+  m.outline_length_mm = p.validation.outline_length_mm;
+  m.length_excess = p.validation.length_excess;
+  m.off_body_max_mm = p.validation.off_body_max_mm;
 }
 
 pipeline::PathReport path_of(const deflash_bus_GrindingPath& m) {
@@ -222,6 +227,11 @@ pipeline::PathReport path_of(const deflash_bus_GrindingPath& m) {
   p.validation.e_avg_mm = m.e_avg_mm;
   p.validation.e_rms_mm = m.e_rms_mm;
   p.validation.e_max_mm = m.e_max_mm;
+  p.validation.parting_distance_max_mm = m.parting_distance_max_mm;
+  p.validation.parting_distance_rms_mm = m.parting_distance_rms_mm;
+  p.validation.outline_length_mm = m.outline_length_mm;
+  p.validation.length_excess = m.length_excess;
+  p.validation.off_body_max_mm = m.off_body_max_mm;
   return p;
 }
 

@@ -53,6 +53,10 @@ struct FlashReport {
 struct ValidationReport {
   std::size_t verification_points = 0;
   double e_avg_mm = 0, e_rms_mm = 0, e_max_mm = 0;
+  // Independent evidence (pathfit::check_path_evidence), scan frame, mm.
+  double parting_distance_max_mm = 0, parting_distance_rms_mm = 0;
+  double outline_length_mm = 0, length_excess = 0;
+  double off_body_max_mm = -1;  // -1: not checked
 };
 
 struct PathReport {
@@ -81,6 +85,7 @@ struct Report {
   std::string note;           // e.g. why an ok run has no path (no flash to grind)
   std::string reference_file, scan_file;
   std::string reference_kind;  // "mesh" or "points"
+  bool reference_normals_estimated = false;  // a point reference without normals: estimated once per part
   std::size_t reference_points = 0, scan_points = 0;
   std::optional<RegistrationReport> registration;
   std::optional<FlashReport> flash;
