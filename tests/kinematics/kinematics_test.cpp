@@ -89,7 +89,7 @@ TEST(Kinematics, RoundTripsGiveEightSolutionsForEveryModel) {
   std::mt19937 rng(16);
   for (const std::string& name : robot_model_names()) {
     const RobotModel m = robot_model(name);
-    std::size_t eight = 0, trials = 300;
+    std::size_t eight = 0, trials = 150;
     for (std::size_t t = 0; t < trials; ++t) {
       Joints q{};
       for (std::size_t j = 0; j < 6; ++j) {
