@@ -1,2 +1,2 @@
 deflash_test(test_pathfit SOURCES nurbs_test.cpp contour_test.cpp path_test.cpp
-  approximation_test.cpp surface_test.cpp iges_test.cpp DEPENDS deflash::pathfit)
+  approximation_test.cpp surface_test.cpp iges_test.cpp evidence_test.cpp DEPENDS deflash::pathfit)

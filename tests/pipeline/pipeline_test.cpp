@@ -18,12 +18,15 @@ namespace {
 
 using synthetic::CastingOptions;
 
+enum class Reference { mesh, points, points_without_normals };
+
 struct Case {
   const char* name;
   std::uint32_t seed;
   CastingOptions::Shape shape;
   CastingOptions::Visibility visibility;
-  bool mesh_reference;
+  Reference reference;
+  bool sharp_edges = false;
 };
 
 void PrintTo(const Case& c, std::ostream* os) { *os << c.name; }
@@ -33,10 +36,14 @@ synthetic::Casting make_casting(const Case& c) {
   options.seed = c.seed;
   options.shape = c.shape;
   options.visibility = c.visibility;
+  options.sharp_edges = c.sharp_edges;
   // Smaller than the benchmark's 600k/200k so that the suite stays quick (also under the sanitizers);
   // spacing ~0.4 mm instead of ~0.25 mm.
   options.scan_points = 200000;
   options.reference_points = 80000;
+  // A reference without normals as dense as the ones users scan (0.25 mm): at 0.5 mm the estimated
+  // normals still leave a few specks of false flash at hole rims (docs/benchmarks.md).
+  if (c.reference == Reference::points_without_normals) options.reference_points = 200000;
   return synthetic::generate_casting(options);
 }
 
@@ -46,9 +53,27 @@ PipelineOptions options_for_tests() {
   return options;
 }
 
+ReferenceHandle reference_of(const synthetic::Casting& casting, Reference kind, const PipelineOptions& options) {
+  if (kind == Reference::mesh) return make_reference(casting.reference_mesh, options, "generated mesh");
+  if (kind == Reference::points) return make_reference(casting.reference, options, "generated points");
+  PointCloud xyz;  // what a user has when the golden part was scanned: x, y, z, no normals
+  xyz.frame_id = casting.reference.frame_id;
+  xyz.points = casting.reference.points;
+  return make_reference(xyz, options, "generated points without normals");
+}
 ReferenceHandle reference_of(const synthetic::Casting& casting, bool mesh, const PipelineOptions& options) {
-  if (mesh) return make_reference(casting.reference_mesh, options, "generated mesh");
-  return make_reference(casting.reference, options, "generated points");
+  return reference_of(casting, mesh ? Reference::mesh : Reference::points, options);
+}
+
+// Flash regions that are mostly not fin: good edges a robot would grind.
+std::size_t false_regions(const Result& result, const synthetic::Casting& casting) {
+  std::size_t count = 0;
+  for (const auto& region : result.segmentation->regions) {
+    std::size_t on_fin = 0;
+    for (std::uint32_t i : region.points) on_fin += casting.is_flash[i];
+    count += 2 * on_fin < region.points.size() ? 1 : 0;
+  }
+  return count;
 }
 
 class PipelineOnCastings : public ::testing::TestWithParam<Case> {};
@@ -57,10 +82,12 @@ TEST_P(PipelineOnCastings, MatchesGroundTruth) {
   const Case& c = GetParam();
   const synthetic::Casting casting = make_casting(c);
   const PipelineOptions options = options_for_tests();
-  const ReferenceHandle reference = reference_of(casting, c.mesh_reference, options);
+  const ReferenceHandle reference = reference_of(casting, c.reference, options);
   const Result result = run(*reference, casting.scan, options);
   ASSERT_TRUE(result.ok()) << result.report.failed_stage << ": " << result.report.failure;
   ASSERT_TRUE(result.path.has_value());
+  EXPECT_EQ(result.report.reference_normals_estimated, c.reference == Reference::points_without_normals);
+  EXPECT_EQ(false_regions(result, casting), 0u);
 
   const auto samples = pathfit::sample(*result.path, 20);
   const auto score = evaluation::score_casting(casting, result.report.registration->transform_reference_to_scan,
@@ -76,6 +103,8 @@ TEST_P(PipelineOnCastings, MatchesGroundTruth) {
   // which the smaller test scans sample more coarsely.
   EXPECT_LE(score.path_mean_distance_mm, c.visibility == CastingOptions::Visibility::TopOnly ? 0.04 : 0.02);
   EXPECT_LT(score.contour_max_distance_to_path_mm, 0.5);  // the path goes all the way round
+  // In 3D, not only in projection: a path that climbs the wall to an edge is millimetres off here.
+  EXPECT_LE(score.path_max_distance_mm, c.visibility == CastingOptions::Visibility::TopOnly ? 0.3 : 0.1);
   const auto& validation = result.report.path->validation;
   EXPECT_GT(validation.verification_points, 50u);
   // The goal (0.01 mm) is met at benchmark density (docs/benchmarks.md); these scans are half as dense,
@@ -89,15 +118,23 @@ TEST_P(PipelineOnCastings, MatchesGroundTruth) {
 
 INSTANTIATE_TEST_SUITE_P(
     Generated, PipelineOnCastings,
-    ::testing::Values(Case{"rounded_full_mesh", 11, CastingOptions::Shape::RoundedRectangle, CastingOptions::Visibility::Full, true},
-                    Case{"lobed_full_points", 12, CastingOptions::Shape::Lobed, CastingOptions::Visibility::Full, false},
-                    Case{"rounded_top_only_points", 13, CastingOptions::Shape::RoundedRectangle,
-                         CastingOptions::Visibility::TopOnly, false},
-                    Case{"lobed_top_only_mesh", 14, CastingOptions::Shape::Lobed, CastingOptions::Visibility::TopOnly, true}),
+    ::testing::Values(
+        Case{"rounded_full_mesh", 11, CastingOptions::Shape::RoundedRectangle, CastingOptions::Visibility::Full, Reference::mesh},
+        Case{"lobed_full_points", 12, CastingOptions::Shape::Lobed, CastingOptions::Visibility::Full, Reference::points},
+        Case{"rounded_top_only_points", 13, CastingOptions::Shape::RoundedRectangle, CastingOptions::Visibility::TopOnly,
+             Reference::points},
+        Case{"lobed_top_only_mesh", 14, CastingOptions::Shape::Lobed, CastingOptions::Visibility::TopOnly, Reference::mesh},
+        // Sharp edges and a reference without normals: PCA normals chamfer every edge, which read as flash
+        // there and pulled the path up the wall (11 mm off in 3D) before normals respected edges.
+        Case{"rounded_sharp_full_xyz", 15, CastingOptions::Shape::RoundedRectangle, CastingOptions::Visibility::Full,
+             Reference::points_without_normals, true},
+        Case{"lobed_sharp_full_xyz", 16, CastingOptions::Shape::Lobed, CastingOptions::Visibility::Full,
+             Reference::points_without_normals, true}),
     [](const ::testing::TestParamInfo<Case>& param) { return std::string(param.param.name); });
 
 TEST(Pipeline, ReportCarriesAPathAStandardEvaluatorReproduces) {
-  const synthetic::Casting casting = make_casting({"report", 21, CastingOptions::Shape::Random, CastingOptions::Visibility::Full, true});
+  const synthetic::Casting casting =
+      make_casting({"report", 21, CastingOptions::Shape::Random, CastingOptions::Visibility::Full, Reference::mesh});
   const PipelineOptions options = options_for_tests();
   const Result result = run(*reference_of(casting, true, options), casting.scan, options);
   ASSERT_TRUE(result.ok()) << result.report.failure;
@@ -140,8 +177,8 @@ TEST(Pipeline, ReportCarriesAPathAStandardEvaluatorReproduces) {
 }
 
 TEST(Pipeline, ScanOfADifferentPartIsRejectedWithoutAPath) {
-  const synthetic::Casting part = make_casting({"a", 31, CastingOptions::Shape::RoundedRectangle, CastingOptions::Visibility::Full, true});
-  const synthetic::Casting other = make_casting({"b", 32, CastingOptions::Shape::Lobed, CastingOptions::Visibility::Full, true});
+  const synthetic::Casting part = make_casting({"a", 31, CastingOptions::Shape::RoundedRectangle, CastingOptions::Visibility::Full, Reference::mesh});
+  const synthetic::Casting other = make_casting({"b", 32, CastingOptions::Shape::Lobed, CastingOptions::Visibility::Full, Reference::mesh});
   const PipelineOptions options = options_for_tests();
   const Result result = run(*reference_of(part, true, options), other.scan, options);
   EXPECT_FALSE(result.ok());
@@ -152,7 +189,7 @@ TEST(Pipeline, ScanOfADifferentPartIsRejectedWithoutAPath) {
 }
 
 TEST(Pipeline, EmptyAndDegenerateScansFailClearly) {
-  const synthetic::Casting part = make_casting({"a", 41, CastingOptions::Shape::Random, CastingOptions::Visibility::Full, false});
+  const synthetic::Casting part = make_casting({"a", 41, CastingOptions::Shape::Random, CastingOptions::Visibility::Full, Reference::points});
   const PipelineOptions options = options_for_tests();
   const ReferenceHandle reference = reference_of(part, false, options);
   PointCloud empty;
@@ -171,7 +208,7 @@ TEST(Pipeline, EmptyAndDegenerateScansFailClearly) {
 // as for a scan that caught only a fragment), the run fails at the contour stage, says why, has no path,
 // and still reports registration and flash.
 TEST(Pipeline, NoContourEndsTheRunWithoutAPath) {
-  const synthetic::Casting casting = make_casting({"a", 61, CastingOptions::Shape::Random, CastingOptions::Visibility::Full, true});
+  const synthetic::Casting casting = make_casting({"a", 61, CastingOptions::Shape::Random, CastingOptions::Visibility::Full, Reference::mesh});
   PipelineOptions options = options_for_tests();
   options.contour.min_area_mm2 = 1e6;
   const Result result = run(*reference_of(casting, true, options), casting.scan, options);
@@ -183,6 +220,25 @@ TEST(Pipeline, NoContourEndsTheRunWithoutAPath) {
   EXPECT_TRUE(result.report.registration->accepted);
   ASSERT_TRUE(result.report.flash.has_value());
   EXPECT_GT(result.report.flash->points, 0u);
+}
+
+// A re-scan after grinding: sharp edges, a reference without normals, no flash left. It must register
+// and report nothing to grind (no false flash on its edges, no path).
+TEST(Pipeline, CleanSharpCastingWithAPlainReferenceRegistersAndHasNothingToGrind) {
+  CastingOptions clean;
+  clean.seed = 52;
+  clean.flash = false;
+  clean.sharp_edges = true;
+  clean.scan_points = 200000;
+  clean.reference_points = 200000;
+  const synthetic::Casting casting = synthetic::generate_casting(clean);
+  const PipelineOptions options = options_for_tests();
+  const Result result = run(*reference_of(casting, Reference::points_without_normals, options), casting.scan, options);
+  ASSERT_TRUE(result.ok()) << result.report.failed_stage << ": " << result.report.failure;
+  EXPECT_LT(geometry::rotation_difference_deg(result.report.registration->transform_reference_to_scan,
+                                              casting.T_reference_to_scan), 0.01);
+  EXPECT_EQ(result.report.flash->regions.size(), 0u);
+  EXPECT_FALSE(result.report.path.has_value());
 }
 
 TEST(Pipeline, CleanCastingHasNoFlashAndNoPath) {

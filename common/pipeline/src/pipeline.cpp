@@ -202,6 +202,8 @@ bool register_scan(const ReferenceModel& reference, Result& result, const Pipeli
   r.icp_iterations = registered.fine.iterations;
   r.coarse_fitness = registered.coarse.fitness;
   r.coarse_inlier_rmse_mm = registered.coarse.inlier_rmse_mm;
+  r.coarse_runner_up_fitness = registered.coarse.runner_up_fitness;
+  r.coarse_runner_up_rotation_deg = registered.coarse.runner_up_rotation_deg;
   r.accepted = registered.accepted;
   r.rejection_reason = registered.rejection_reason;
   if (!registered.accepted) {

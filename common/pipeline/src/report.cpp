@@ -34,7 +34,10 @@ Json registration(const RegistrationReport& r) {
            {"fitness", r.fitness},
            {"inlier_rmse_mm", r.inlier_rmse_mm},
            {"icp_iterations", r.icp_iterations},
-           {"coarse", {{"fitness", r.coarse_fitness}, {"inlier_rmse_mm", r.coarse_inlier_rmse_mm}}},
+           {"coarse", {{"fitness", r.coarse_fitness},
+                       {"inlier_rmse_mm", r.coarse_inlier_rmse_mm},
+                       {"runner_up", {{"fitness", r.coarse_runner_up_fitness},
+                                      {"rotation_deg", r.coarse_runner_up_rotation_deg}}}}},
            {"accepted", r.accepted}};
   if (!r.accepted) out["rejection_reason"] = r.rejection_reason;
   return out;

@@ -179,6 +179,7 @@ CoarseResult ransac_on_correspondences(const std::vector<Point3f>& reference_poi
   };
   Score best_score;
   bool have_best = false;
+  std::vector<std::pair<Transform, Score>> scored;  // every re-scored hypothesis, for the runner-up
   for (Hypothesis& h : distinct) {
     Transform T = h.T;
     for (int round = 0; round < 2; ++round) {  // Kabsch on all inlier pairs, twice
@@ -215,6 +216,7 @@ CoarseResult ransac_on_correspondences(const std::vector<Point3f>& reference_poi
           total.sum_sq += part.sum_sq;
         },
         512);
+    scored.emplace_back(T, score);
     const bool wins = !have_best || score.inliers > best_score.inliers ||
                       (score.inliers == best_score.inliers && score.sum_sq < best_score.sum_sq);
     if (wins) {
@@ -225,6 +227,19 @@ CoarseResult ransac_on_correspondences(const std::vector<Point3f>& reference_poi
     }
   }
   result.found = true;
+  // The best hypothesis that is another pose: close behind the winner, the part looks (nearly) the same
+  // in both, and a user should know whether the choice was safe or a coin toss.
+  for (const auto& [T, score] : scored) {
+    if (geometry::rotation_difference_deg(T, result.T_reference_to_scan) < 5.0 &&
+        geometry::translation_difference_mm(T, result.T_reference_to_scan) < same_translation_mm)
+      continue;
+    const double fitness = double(score.inliers) / double(scan_points.size());
+    if (fitness > result.runner_up_fitness) {
+      result.runner_up_fitness = fitness;
+      result.runner_up_rotation_deg = geometry::rotation_difference_deg(T, result.T_reference_to_scan);
+      result.runner_up_translation_mm = geometry::translation_difference_mm(T, result.T_reference_to_scan);
+    }
+  }
   result.fitness = double(best_score.inliers) / double(scan_points.size());
   result.inlier_rmse_mm = best_score.inliers ? std::sqrt(best_score.sum_sq / double(best_score.inliers)) : 0.0;
   return result;

@@ -87,51 +87,108 @@ struct PointCloudSurface::Impl {
 
   // The local plane from neighbours sorted by closer(): the first plane_neighbours give the position
   // (and, for PlaneFit, the normal); the first normal_neighbours give the PCA normal.
+  //
+  // Near a sharp edge the neighbours split into the nearest one's face and another (their given normals
+  // more than face_angle_deg apart). One plane across both would be a chamfer that reads points on a
+  // convex edge as flash; the nearest face's plane alone reads a point on the other face as inside it
+  // (convex edge) or standing out of it (concave edge, a boss's base). So each face gets its plane and
+  // the two combine as the solid does: a convex edge is the intersection of the two half-spaces (the
+  // larger signed distance), a concave one their union (the smaller).
   geometry::SurfacePoint fit(const Point3f& query, const Neighbour* sorted, std::size_t found) const {
     const std::vector<Point3f>& points = tree.points();
-    // Neighbours on another face of a sharp edge (given normal more than face_angle_deg from the nearest
-    // neighbour's) are left out: the plane is then the nearest face's own, not a chamfer across the
-    // edge that would read noise at the edge as flash. Fewer than 3 left: all of them are used.
     const Eigen::Vector3f nearest_normal = geometry::to_eigenf(normals[sorted[0].index]);
     const auto same_face = [&](std::uint32_t index) {
       return geometry::to_eigenf(normals[index]).dot(nearest_normal) >= face_cosine;
     };
-    const auto select = [&](std::size_t count, std::uint32_t* target) {
-      std::size_t used = 0;
+    // Indices in ascending order: the plane fit's floating-point sums then depend on the set only.
+    const auto split = [&](std::size_t count, std::uint32_t* face, std::size_t& on_face, std::uint32_t* other,
+                           std::size_t& off_face) {
+      on_face = off_face = 0;
       for (std::size_t i = 0; i < count; ++i)
-        if (same_face(sorted[i].index)) target[used++] = sorted[i].index;
-      if (used < 3) {
-        used = 0;
-        for (std::size_t i = 0; i < count; ++i) target[used++] = sorted[i].index;
-      }
-      // Indices in ascending order: the plane fit's floating-point sums then depend on the set only.
-      std::sort(target, target + used);
-      return used;
+        (same_face(sorted[i].index) ? face[on_face++] : other[off_face++]) = sorted[i].index;
+      std::sort(face, face + on_face);
+      std::sort(other, other + off_face);
     };
-    std::uint32_t plane_indices[64];
-    const std::size_t k_plane = select(std::min(options.plane_neighbours, found), plane_indices);
-    geometry::Plane plane = least_squares_plane(points, plane_indices, k_plane);
+    std::uint32_t plane_indices[64], other_indices[64];
+    std::size_t k_plane = 0, k_other = 0;
+    split(std::min(options.plane_neighbours, found), plane_indices, k_plane, other_indices, k_other);
+    geometry::Plane plane = face_plane(points, plane_indices, k_plane);
     const std::uint32_t* normal_indices = plane_indices;
     std::size_t k_normal = k_plane;
-    std::uint32_t normal_indices_stack[256];
-    if (options.normal == NormalEstimate::Pca) {
-      k_normal = select(std::min(options.normal_neighbours, found), normal_indices_stack);
-      plane.normal = least_squares_plane(points, normal_indices_stack, k_normal).normal;
-      normal_indices = normal_indices_stack;
+    std::uint32_t normal_indices_stack[256], normal_other[256];
+    if (options.normal == NormalEstimate::Pca && k_plane >= 3) {
+      std::size_t unused = 0;
+      split(std::min(options.normal_neighbours, found), normal_indices_stack, k_normal, normal_other, unused);
+      if (k_normal >= 3) {
+        plane.normal = least_squares_plane(points, normal_indices_stack, k_normal).normal;
+        normal_indices = normal_indices_stack;
+      } else {
+        k_normal = k_plane;
+      }
     }
-    // Outward is the side the neighbours' given normals agree on; should they cancel out (samples from
-    // both sides of a wall thinner than the neighbourhood), the nearest sample decides.
-    Eigen::Vector3d agreed = Eigen::Vector3d::Zero();
-    for (std::size_t i = 0; i < k_normal; ++i) agreed += geometry::to_eigen(normals[normal_indices[i]]);
-    double side = plane.normal.dot(agreed);
-    if (std::abs(side) < 1e-6 * double(k_normal)) side = plane.normal.dot(geometry::to_eigen(normals[sorted[0].index]));
-    if (side < 0) plane.normal = -plane.normal;
-    geometry::SurfacePoint out;
+    orient(plane, normal_indices, k_normal, sorted[0].index);
     const Eigen::Vector3d q = geometry::to_eigen(query);
-    out.signed_distance_mm = plane.signed_distance(q);
+    double distance = plane.signed_distance(q) + curvature_correction(q, plane.normal, plane_indices, k_plane);
+    if (k_other > 0) {
+      geometry::Plane other = face_plane(points, other_indices, k_other);
+      orient(other, other_indices, k_other, other_indices[0]);
+      const double other_distance = other.signed_distance(q);
+      const bool convex = plane.normal.dot(other.point - plane.point) + other.normal.dot(plane.point - other.point) < 0;
+      if (convex ? other_distance > distance : other_distance < distance) {
+        distance = other_distance;
+        plane = other;
+      }
+    }
+    geometry::SurfacePoint out;
+    out.signed_distance_mm = distance;
     out.normal = plane.normal;
-    out.point = q - out.signed_distance_mm * plane.normal;
+    out.point = q - distance * plane.normal;
     return out;
+  }
+
+  // The plane through the samples cuts a curved surface like a chord: on a convex fillet of radius rho
+  // the samples' centroid lies inside the arc by about mean(x^2) / (2 rho) (x: a sample's offset along
+  // the plane from the query), so points on the fillet read high, by 0.1-0.2 mm for a 1 mm fillet
+  // sampled every 0.5 mm. The given normals measure the curvature: on a surface of curvature H (second
+  // fundamental form, outward normal n) a sample at offset x has normal n - H x and height x'Hx / 2 below
+  // the tangent plane, so adding mean(x . (n - n_j)) / 2 moves the plane onto the surface at the query.
+  // Zero on flat faces, where the normals agree.
+  double curvature_correction(const Eigen::Vector3d& q, const Eigen::Vector3d& n, const std::uint32_t* indices,
+                              std::size_t count) const {
+    if (count == 0) return 0;
+    const std::vector<Point3f>& points = tree.points();
+    double sum = 0;
+    for (std::size_t i = 0; i < count; ++i) {
+      const Eigen::Vector3d offset = geometry::to_eigen(points[indices[i]]) - q;
+      const Eigen::Vector3d along = offset - offset.dot(n) * n;
+      sum += along.dot(n - geometry::to_eigen(normals[indices[i]]));
+    }
+    return 0.5 * sum / double(count);
+  }
+
+  // A face's plane: least squares through its points; with fewer than 3, through their centroid with
+  // their mean given normal.
+  geometry::Plane face_plane(const std::vector<Point3f>& points, const std::uint32_t* indices, std::size_t count) const {
+    if (count >= 3) return least_squares_plane(points, indices, count);
+    geometry::Plane plane;
+    Eigen::Vector3d centroid = Eigen::Vector3d::Zero(), normal = Eigen::Vector3d::Zero();
+    for (std::size_t i = 0; i < count; ++i) {
+      centroid += geometry::to_eigen(points[indices[i]]);
+      normal += geometry::to_eigen(normals[indices[i]]);
+    }
+    plane.point = centroid / double(count);
+    plane.normal = normal.norm() > 0 ? Eigen::Vector3d(normal.normalized()) : geometry::to_eigen(normals[indices[0]]);
+    return plane;
+  }
+
+  // Outward is the side the face's given normals agree on; should they cancel out (samples from both
+  // sides of a wall thinner than the neighbourhood), the first sample decides.
+  void orient(geometry::Plane& plane, const std::uint32_t* indices, std::size_t count, std::uint32_t first) const {
+    Eigen::Vector3d agreed = Eigen::Vector3d::Zero();
+    for (std::size_t i = 0; i < count; ++i) agreed += geometry::to_eigen(normals[indices[i]]);
+    double side = plane.normal.dot(agreed);
+    if (std::abs(side) < 1e-6 * double(count)) side = plane.normal.dot(geometry::to_eigen(normals[first]));
+    if (side < 0) plane.normal = -plane.normal;
   }
 };
 

@@ -84,6 +84,8 @@ void fill(deflash_bus_RegistrationQuality& q, const pipeline::RegistrationReport
   q.icp_iterations = r.icp_iterations;
   q.coarse_fitness = r.coarse_fitness;
   q.coarse_inlier_rmse_mm = r.coarse_inlier_rmse_mm;
+  q.coarse_runner_up_fitness = r.coarse_runner_up_fitness;
+  q.coarse_runner_up_rotation_deg = r.coarse_runner_up_rotation_deg;
   q.accepted = r.accepted;
   borrow(q.rejection_reason, kept.keep(std::string(r.rejection_reason)));
 }
@@ -97,6 +99,8 @@ pipeline::RegistrationReport registration_of(const double (&T_reference_to_scan)
   r.icp_iterations = q.icp_iterations;
   r.coarse_fitness = q.coarse_fitness;
   r.coarse_inlier_rmse_mm = q.coarse_inlier_rmse_mm;
+  r.coarse_runner_up_fitness = q.coarse_runner_up_fitness;
+  r.coarse_runner_up_rotation_deg = q.coarse_runner_up_rotation_deg;
   r.accepted = q.accepted;
   r.rejection_reason = unbounded_view(q.rejection_reason);
   return r;

@@ -54,6 +54,7 @@ const std::vector<PartClass>& classes() {
       {"filleted-points-normals", false, ReferenceKind::PointsWithNormals},
       {"filleted-points-xyz", false, ReferenceKind::PointsWithoutNormals},
       {"sharp-mesh", true, ReferenceKind::Mesh},
+      {"sharp-points-normals", true, ReferenceKind::PointsWithNormals},
       {"sharp-points-xyz", true, ReferenceKind::PointsWithoutNormals},
       {"sharp-points-xyz-top-only", true, ReferenceKind::PointsWithoutNormals, true, true, 0.05, 0.002},
       {"sharp-points-xyz-clean", true, ReferenceKind::PointsWithoutNormals, false, false},
@@ -70,13 +71,22 @@ struct Worst {
   std::string worst_refusal;
 };
 
-// Regions whose points are mostly not on the fin: flash a robot would grind where there is none.
-std::size_t false_regions(const pipeline::Result& result, const synthetic::Casting& casting) {
+// Regions whose points are mostly not on the fin: flash a robot would grind where there is none. With
+// `show`, each is printed with its place in the part frame (mm), to see which edge or feature it is on.
+std::size_t false_regions(const pipeline::Result& result, const synthetic::Casting& casting, bool show) {
   std::size_t count = 0;
+  const Eigen::Matrix4d T_scan_to_reference = casting.T_reference_to_scan.inverse();
   for (const auto& region : result.segmentation->regions) {
     std::size_t on_fin = 0;
     for (std::uint32_t i : region.points) on_fin += casting.is_flash[i];
-    if (2 * on_fin < region.points.size()) ++count;
+    if (2 * on_fin >= region.points.size()) continue;
+    ++count;
+    if (show) {
+      const Eigen::Vector3d c = (T_scan_to_reference * region.centroid_mm.homogeneous()).head<3>();
+      std::printf("  false region: %zu points, max height %.3f mm, centroid (%.2f, %.2f, %.2f) mm in the part frame "
+                  "(top face z = %.2f mm)\n",
+                  region.points.size(), region.height.max_mm, c.x(), c.y(), c.z(), casting.shape.height_mm);
+    }
   }
   return count;
 }
@@ -88,7 +98,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> wanted;
   int seeds = 20, first_seed = 1;
   std::size_t scan_points = 600000, reference_points = 200000;
-  bool rows = false;
+  bool rows = false, show_false_regions = false;
   std::string config;
   std::vector<std::string> names;
   for (const PartClass& c : classes()) names.push_back(c.name);
@@ -99,6 +109,7 @@ int main(int argc, char** argv) {
   app.add_option("--reference-points", reference_points)->capture_default_str();
   app.add_option("--config", config, "Pipeline configuration (YAML)");
   app.add_flag("--rows", rows, "One row per part as well");
+  app.add_flag("--show-false-regions", show_false_regions, "Print where each false flash region is");
   CLI11_PARSE(app, argc, argv);
 
   const pipeline::PipelineOptions base = config.empty() ? pipeline::PipelineOptions{} : pipeline::load_options(config);
@@ -157,7 +168,7 @@ int main(int argc, char** argv) {
       const auto score = deflash::evaluation::score_casting(casting, result.report.registration->transform_reference_to_scan,
                                                             result.segmentation->flash, result.signed_distance_mm, samples,
                                                             options.segmentation.tolerance_mm);
-      const std::size_t wrong_regions = false_regions(result, casting);
+      const std::size_t wrong_regions = false_regions(result, casting, show_false_regions);
       const double e_rms = has_path ? result.report.path->validation.e_rms_mm : 0;
       w.rotation_deg = std::max(w.rotation_deg, score.rotation_error_deg);
       w.translation_mm = std::max(w.translation_mm, score.translation_error_mm);

@@ -36,6 +36,9 @@ struct RegistrationReport {
   int icp_iterations = 0;
   double coarse_fitness = 0;
   double coarse_inlier_rmse_mm = 0;
+  // The best other pose RANSAC found, on the same coarse clouds: a fitness close to coarse_fitness says the
+  // part looks (nearly) the same in both poses (equivalent if it is symmetric, a coin toss if not).
+  double coarse_runner_up_fitness = 0, coarse_runner_up_rotation_deg = 0;
   bool accepted = false;
   std::string rejection_reason;  // empty when accepted
 };

@@ -146,6 +146,11 @@ struct CoarseResult {
   std::size_t valid_hypotheses = 0;  // samples that passed the pre-rejection and were scored
   std::size_t inlier_correspondences = 0;  // of the chosen hypothesis
   bool found = false;                      // false: no sample passed the pre-rejection
+  // The best re-scored hypothesis that is another pose (more than 5 deg or 2 RANSAC distances away):
+  // its fitness (0: none) and how far it is from the chosen pose. A runner-up close to `fitness` means a
+  // (nearly) symmetric part: equivalent poses if it is symmetric, a coin toss if a small feature breaks it.
+  double runner_up_fitness = 0;
+  double runner_up_rotation_deg = 0, runner_up_translation_mm = 0;
 };
 
 struct IcpResult {
