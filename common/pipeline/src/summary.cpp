@@ -33,7 +33,9 @@ void set_timing(Report& report, const std::string& stage, double ms) {
 std::string summary(const Report& report, const std::vector<std::filesystem::path>& written_files) {
   std::ostringstream out;
   out << "reference     " << report.reference_file;
-  if (!report.reference_kind.empty()) out << " (" << report.reference_kind << ", " << report.reference_points << " points)";
+  if (!report.reference_kind.empty())
+    out << " (" << report.reference_kind << ", " << report.reference_points << " points"
+        << (report.reference_normals_estimated ? ", normals estimated" : "") << ")";
   out << "\nscan          " << report.scan_file;
   if (report.registration || report.scan_points > 0) out << " (" << report.scan_points << " points)";
   out << "\n";
@@ -43,6 +45,12 @@ std::string summary(const Report& report, const std::vector<std::filesystem::pat
         << format("  fitness %.3f, inlier RMSE %.4f mm, %.0f ICP iterations", r->fitness, r->inlier_rmse_mm,
                   r->icp_iterations)
         << format("; reference origin at (%.3f, %.3f, %.3f) mm in the scan frame\n", t.x(), t.y(), t.z());
+    // A near-tie tells a safe pose from a coin toss: say it where the user reads the result.
+    constexpr double kNearTie = 0.95;  // runner-up fitness within 5 % of the chosen pose's
+    if (r->coarse_runner_up_fitness > kNearTie * r->coarse_fitness)
+      out << format("              near-tie: another pose %.1f deg away scores %.3f against %.3f (coarse fitness); "
+                    "a symmetric part has equivalent poses, otherwise check the part's orientation\n",
+                    r->coarse_runner_up_rotation_deg, r->coarse_runner_up_fitness, r->coarse_fitness);
   }
   if (const auto& f = report.flash) {
     out << "flash         " << f->points << " points in " << f->regions.size() << " regions (tolerance "
@@ -59,6 +67,12 @@ std::string summary(const Report& report, const std::vector<std::filesystem::pat
     out << "validation    " << p->validation.verification_points << " verification points"
         << format(": E_avg %.4f mm, E_rms %.4f mm, E_max %.4f mm\n", p->validation.e_avg_mm, p->validation.e_rms_mm,
                   p->validation.e_max_mm);
+    out << "              "
+        << format("%.3f mm at most from the parting plane (along the axis), %+.1f %% of the outline's length",
+                  p->validation.parting_distance_max_mm, 100 * p->validation.length_excess);
+    if (p->validation.off_body_max_mm >= 0)
+      out << format(", %.3f mm at most from the reference surface", p->validation.off_body_max_mm);
+    out << "\n";
   }
   if (!report.note.empty()) out << "note          " << report.note << "\n";
   if (report.status != "ok") out << "FAILED        at " << report.failed_stage << ": " << report.failure << "\n";
