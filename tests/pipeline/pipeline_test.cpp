@@ -241,6 +241,40 @@ TEST(Pipeline, CleanSharpCastingWithAPlainReferenceRegistersAndHasNothingToGrind
   EXPECT_FALSE(result.report.path.has_value());
 }
 
+// A part that is the same after a half turn: either pose is right, and the report shows the tie. One that
+// only a small off-centre boss tells apart: the right pose, and the report shows how close the other was.
+TEST(Pipeline, SymmetricPartsReportTheNearTie) {
+  for (const auto symmetry : {CastingOptions::Symmetry::Symmetric, CastingOptions::Symmetry::NearlySymmetric}) {
+    CastingOptions part;
+    part.seed = 71;
+    part.symmetry = symmetry;
+    part.scan_points = 200000;
+    part.reference_points = 80000;
+    const synthetic::Casting casting = synthetic::generate_casting(part);
+    const PipelineOptions options = options_for_tests();
+    const Result result = run(*reference_of(casting, Reference::mesh, options), casting.scan, options);
+    ASSERT_TRUE(result.ok()) << result.report.failed_stage << ": " << result.report.failure;
+    const RegistrationReport& r = *result.report.registration;
+    Eigen::Matrix4d half_turn = Eigen::Matrix4d::Identity();
+    half_turn(0, 0) = half_turn(1, 1) = -1;  // about the part's +Z through its origin
+    const double error = geometry::rotation_difference_deg(r.transform_reference_to_scan, casting.T_reference_to_scan);
+    const double error_turned =
+        geometry::rotation_difference_deg(r.transform_reference_to_scan, casting.T_reference_to_scan * half_turn);
+    if (symmetry == CastingOptions::Symmetry::Symmetric) {
+      EXPECT_LT(std::min(error, error_turned), 0.01);
+      EXPECT_GT(r.coarse_runner_up_fitness, 0.9 * r.coarse_fitness);
+      EXPECT_NEAR(r.coarse_runner_up_rotation_deg, 180.0, 2.0);
+    } else {
+      EXPECT_LT(error, 0.01) << "the boss must decide the pose";
+      EXPECT_GT(r.coarse_runner_up_fitness, 0.0);
+      EXPECT_LT(r.coarse_runner_up_fitness, r.coarse_fitness);
+    }
+    std::cout << (symmetry == CastingOptions::Symmetry::Symmetric ? "symmetric" : "nearly symmetric")
+              << ": coarse fitness " << r.coarse_fitness << ", runner-up " << r.coarse_runner_up_fitness << " at "
+              << r.coarse_runner_up_rotation_deg << " deg\n";
+  }
+}
+
 TEST(Pipeline, CleanCastingHasNoFlashAndNoPath) {
   CastingOptions clean;
   clean.seed = 51;

@@ -3,6 +3,7 @@
 //   deflash-synth-casting --out DIR [--seed N] [--scan-points N] [--reference-points N] [--noise MM]
 //                         [--outliers FRACTION] [--top-only] [--no-pose] [--no-flash]
 //                         [--shape random|rounded-rectangle|lobed] [--sharp-edges] [--max-flash-mm MM]
+//                         [--symmetry none|symmetric|nearly-symmetric]
 //
 // Writes DIR/reference.ply (mesh), reference_points.ply (with normals), reference_xyz.ply (without), scan.pcd, truth.ply and truth.json (see
 // deflash/synthetic/casting.hpp) and prints a short summary.
@@ -38,6 +39,12 @@ int main(int argc, char** argv) {
   app.add_flag("--no-pose", no_pose, "scan frame = part frame (identity pose)");
   app.add_flag("--no-flash", no_flash, "a clean casting without a flash fin");
   app.add_flag("--sharp-edges", options.sharp_edges, "sharp edges: no top fillet, no fillets at the bosses' base");
+  std::string symmetry = "none";
+  app.add_option("--symmetry", symmetry,
+                 "symmetric: the same after a half turn (rounded rectangle, equal corners, nothing on top); "
+                 "nearly-symmetric: the same with one boss off-centre")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"none", "symmetric", "nearly-symmetric"}));
   app.add_option("--max-flash-mm", options.max_flash_protrusion_mm, "highest flash protrusion allowed, mm")
       ->capture_default_str()
       ->check(CLI::Range(0.2, 3.0));
@@ -48,6 +55,9 @@ int main(int argc, char** argv) {
 
   options.visibility = top_only ? synthetic::CastingOptions::Visibility::TopOnly : synthetic::CastingOptions::Visibility::Full;
   options.random_pose = !no_pose;
+  options.symmetry = symmetry == "symmetric"          ? synthetic::CastingOptions::Symmetry::Symmetric
+                     : symmetry == "nearly-symmetric" ? synthetic::CastingOptions::Symmetry::NearlySymmetric
+                                                      : synthetic::CastingOptions::Symmetry::None;
   options.flash = !no_flash;
   options.shape = shape == "lobed"               ? synthetic::CastingOptions::Shape::Lobed
                   : shape == "rounded-rectangle" ? synthetic::CastingOptions::Shape::RoundedRectangle

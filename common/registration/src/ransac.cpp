@@ -236,6 +236,7 @@ CoarseResult ransac_on_correspondences(const std::vector<Point3f>& reference_poi
     const double fitness = double(score.inliers) / double(scan_points.size());
     if (fitness > result.runner_up_fitness) {
       result.runner_up_fitness = fitness;
+      result.runner_up_T_reference_to_scan = geometry::orthonormalized(T);
       result.runner_up_rotation_deg = geometry::rotation_difference_deg(T, result.T_reference_to_scan);
       result.runner_up_translation_mm = geometry::translation_difference_mm(T, result.T_reference_to_scan);
     }

@@ -134,6 +134,21 @@ PreparedReference prepare_reference(const std::vector<Point3f>& points, const st
   return ref;
 }
 
+namespace {
+
+// Coarse fitness of the runner-up from this fraction of the chosen pose's on: both poses are refined.
+constexpr double kNearTie = 0.95;
+
+// The better of two refinements of the same scan: clearly more inliers, else the smaller residual (the
+// fine scale is where a small feature or a fillet shows).
+bool better_fit(const IcpResult& a, const IcpResult& b) {
+  constexpr double kSameFitness = 0.01;
+  if (std::abs(a.fitness - b.fitness) > kSameFitness) return a.fitness > b.fitness;
+  return a.inlier_rmse_mm < b.inlier_rmse_mm;
+}
+
+}  // namespace
+
 RegistrationResult register_to_scan(const PreparedReference& reference, const std::vector<Point3f>& scan,
                                     const RegistrationOptions& options) {
   detail::Stopwatch total, lap;
@@ -209,26 +224,41 @@ RegistrationResult register_to_scan(const PreparedReference& reference, const st
   const std::vector<Point3f> intermediate = strided(fine, options.fine.intermediate_max_points);
   const std::vector<Point3f> final_sample = strided(fine, options.fine.final_max_points);
   result.scan_fine_points = final_sample.size();
-  Transform T_scan_to_reference = geometry::inverse_rigid(result.coarse.T_reference_to_scan);
-  int iterations = 0;
-  double previous_scale = 0;
-  for (std::size_t level = 0; level < levels.size(); ++level) {
-    const bool last = level + 1 == levels.size();
-    const bool first = level == 0 && !last;
-    const std::vector<Point3f>& source = last ? final_sample : (first ? coarse : intermediate);
-    IcpOptions icp_options = options.fine.icp;
-    icp_options.max_correspondence_distance_mm = levels[level];
-    if (level > 0 && icp_options.initial_kernel_scale_mm <= 0 && previous_scale > 0)
-      icp_options.initial_kernel_scale_mm = 4 * previous_scale;
-    const geometry::KdTree& target = first ? *reference.coarse_tree : *reference.target_tree;
-    const std::vector<Point3f>& normals = first ? reference.coarse_normals : reference.target_normals;
-    result.fine = detail::icp(source, target, normals, T_scan_to_reference, icp_options, last);
-    T_scan_to_reference = result.fine.T_source_to_target;
-    previous_scale = result.fine.kernel_scale_mm;
-    iterations += result.fine.iterations;
+  const auto refine = [&](const Transform& T_reference_to_scan) {
+    Transform T_scan_to_reference = geometry::inverse_rigid(T_reference_to_scan);
+    IcpResult fine_result;
+    int iterations = 0;
+    double previous_scale = 0;
+    for (std::size_t level = 0; level < levels.size(); ++level) {
+      const bool last = level + 1 == levels.size();
+      const bool first = level == 0 && !last;
+      const std::vector<Point3f>& source = last ? final_sample : (first ? coarse : intermediate);
+      IcpOptions icp_options = options.fine.icp;
+      icp_options.max_correspondence_distance_mm = levels[level];
+      if (level > 0 && icp_options.initial_kernel_scale_mm <= 0 && previous_scale > 0)
+        icp_options.initial_kernel_scale_mm = 4 * previous_scale;
+      const geometry::KdTree& target = first ? *reference.coarse_tree : *reference.target_tree;
+      const std::vector<Point3f>& normals = first ? reference.coarse_normals : reference.target_normals;
+      fine_result = detail::icp(source, target, normals, T_scan_to_reference, icp_options, last);
+      T_scan_to_reference = fine_result.T_source_to_target;
+      previous_scale = fine_result.kernel_scale_mm;
+      iterations += fine_result.iterations;
+    }
+    fine_result.iterations = iterations;
+    return fine_result;
+  };
+  result.fine = refine(result.coarse.T_reference_to_scan);
+  // A near-tie on the coarse clouds (a nearly symmetric part: a boss, a draft or a fillet tells the poses
+  // apart only at the fine scale) is decided by refining the other pose too and keeping the better fit.
+  const CoarseResult& c = result.coarse;
+  if (c.runner_up_fitness >= kNearTie * c.fitness) {
+    const IcpResult other = refine(c.runner_up_T_reference_to_scan);
+    if (better_fit(other, result.fine)) {
+      result.fine = other;
+      result.runner_up_won = true;
+    }
   }
-  result.fine.iterations = iterations;
-  result.T_reference_to_scan = geometry::inverse_rigid(T_scan_to_reference);
+  result.T_reference_to_scan = geometry::inverse_rigid(result.fine.T_source_to_target);
   result.timings.icp_ms = lap.lap_ms();
 
   // 5. Gate: a wrong part or a bad scan must never reach path planning.

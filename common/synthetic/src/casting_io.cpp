@@ -47,7 +47,10 @@ json options_json(const CastingOptions& o) {
           {"bosses", o.bosses},
           {"flash", o.flash},
           {"max_flash_protrusion_mm", o.max_flash_protrusion_mm},
-          {"sharp_edges", o.sharp_edges}};
+          {"sharp_edges", o.sharp_edges},
+          {"symmetry", o.symmetry == CastingOptions::Symmetry::Symmetric         ? "symmetric"
+                       : o.symmetry == CastingOptions::Symmetry::NearlySymmetric ? "nearly-symmetric"
+                                                                                 : "none"}};
 }
 
 CastingOptions options_from(const json& j) {
@@ -70,6 +73,10 @@ CastingOptions options_from(const json& j) {
   o.flash = j.at("flash").get<bool>();
   o.max_flash_protrusion_mm = j.at("max_flash_protrusion_mm").get<double>();
   o.sharp_edges = j.value("sharp_edges", false);  // absent in truth written before sharp edges existed
+  const std::string symmetry = j.value("symmetry", "none");
+  o.symmetry = symmetry == "symmetric"          ? CastingOptions::Symmetry::Symmetric
+               : symmetry == "nearly-symmetric" ? CastingOptions::Symmetry::NearlySymmetric
+                                                : CastingOptions::Symmetry::None;
   return o;
 }
 

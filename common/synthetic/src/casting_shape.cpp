@@ -154,10 +154,14 @@ CastingShape make_casting_shape(const CastingOptions& options) {
   check_options(options);
   Rng rng(detail::mix_seed(options.seed, 1));
   CastingShape shape;
+  const bool symmetric = options.symmetry != CastingOptions::Symmetry::None;
   shape.outline_shape = options.shape == CastingOptions::Shape::RoundedRectangle ? OutlineShape::RoundedRectangle
                         : options.shape == CastingOptions::Shape::Lobed          ? OutlineShape::Lobed
                         : rng.uniform() < 0.5                                    ? OutlineShape::RoundedRectangle
                                                                                  : OutlineShape::Lobed;
+  // A symmetric part: a rounded rectangle with four equal corners about the origin and nothing on its top
+  // face, the same after a half turn about its axis; nearly symmetric: the same with one boss off-centre.
+  if (symmetric) shape.outline_shape = OutlineShape::RoundedRectangle;
   const double max_protrusion = options.max_flash_protrusion_mm;
   for (int attempt = 0; attempt < 200; ++attempt) {
     shape.height_mm = rng.uniform(15, 40);
@@ -177,6 +181,7 @@ CastingShape make_casting_shape(const CastingOptions& options) {
       double radius[4];
       const double largest = std::min(25.0, std::min(width, depth) / 2 - 2);
       for (double& r : radius) r = rng.uniform(std::max(3.0, min_convex_radius), std::max(largest, min_convex_radius));
+      if (symmetric) radius[1] = radius[2] = radius[3] = radius[0];
       shape.outline = rounded_rectangle(width, depth, radius);
     } else {
       auto outline = lobed(rng, min_convex_radius);
@@ -212,8 +217,12 @@ CastingShape make_casting_shape(const CastingOptions& options) {
       }
       return 0.0;
     };
-    const int holes = options.holes >= 0 ? options.holes : rng.integer(1, 4);
-    const int bosses = options.bosses >= 0 ? options.bosses : rng.integer(1, 3);
+    int holes = options.holes >= 0 ? options.holes : rng.integer(1, 4);
+    int bosses = options.bosses >= 0 ? options.bosses : rng.integer(1, 3);
+    if (symmetric) {
+      holes = 0;
+      bosses = options.symmetry == CastingOptions::Symmetry::NearlySymmetric ? 1 : 0;
+    }
     for (int i = 0; i < bosses; ++i) {
       Boss boss;
       const double radius = rng.uniform(3, 10);

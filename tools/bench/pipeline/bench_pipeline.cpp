@@ -19,6 +19,7 @@
 #include <CLI/CLI.hpp>
 
 #include "deflash/evaluation/casting_score.hpp"
+#include "deflash/geometry/geometry.hpp"
 #include "deflash/pathfit/nurbs.hpp"
 #include "deflash/pipeline/pipeline.hpp"
 #include "deflash/synthetic/casting.hpp"
@@ -45,6 +46,7 @@ struct PartClass {
   double noise_sigma_mm = 0.02;
   double outlier_fraction = 0.001;
   double max_flash_mm = 3.0;
+  synthetic::CastingOptions::Symmetry symmetry = synthetic::CastingOptions::Symmetry::None;
 };
 
 // The family of parts a user meets. Names are stable (scripts and docs/benchmarks.md use them).
@@ -59,6 +61,12 @@ const std::vector<PartClass>& classes() {
       {"sharp-points-xyz-top-only", true, ReferenceKind::PointsWithoutNormals, true, true, 0.05, 0.002},
       {"sharp-points-xyz-clean", true, ReferenceKind::PointsWithoutNormals, false, false},
       {"sharp-points-xyz-residual", true, ReferenceKind::PointsWithoutNormals, false, true, 0.02, 0.001, 0.2},
+      // Either of the two half-turn poses is right (rotation error taken to the nearer one).
+      {"symmetric-mesh", false, ReferenceKind::Mesh, false, true, 0.02, 0.001, 3.0,
+       synthetic::CastingOptions::Symmetry::Symmetric},
+      // Only one pose is right: the off-centre boss decides.
+      {"nearly-symmetric-points-xyz", true, ReferenceKind::PointsWithoutNormals, false, true, 0.02, 0.001, 3.0,
+       synthetic::CastingOptions::Symmetry::NearlySymmetric},
   };
   return all;
 }
@@ -132,7 +140,8 @@ int main(int argc, char** argv) {
       casting_options.outlier_fraction = part_class.outlier_fraction;
       casting_options.max_flash_protrusion_mm = part_class.max_flash_mm;
       if (part_class.top_only) casting_options.visibility = synthetic::CastingOptions::Visibility::TopOnly;
-      const synthetic::Casting casting = synthetic::generate_casting(casting_options);
+      casting_options.symmetry = part_class.symmetry;
+      synthetic::Casting casting = synthetic::generate_casting(casting_options);
 
       pipeline::PipelineOptions options = base;
       options.reference.mesh_sample_points = reference_points;
@@ -157,6 +166,15 @@ int main(int argc, char** argv) {
           std::printf("| %s | %d | refused at %s: %s |\n", part_class.name.c_str(), seed,
                       result.report.failed_stage.c_str(), result.report.failure.c_str());
         continue;
+      }
+      if (part_class.symmetry == synthetic::CastingOptions::Symmetry::Symmetric) {
+        // The part is the same after a half turn about its +Z: score against the nearer of the two poses.
+        Eigen::Matrix4d half_turn = Eigen::Matrix4d::Identity();
+        half_turn(0, 0) = half_turn(1, 1) = -1;
+        const Eigen::Matrix4d& T = result.report.registration->transform_reference_to_scan;
+        if (deflash::geometry::rotation_difference_deg(T, casting.T_reference_to_scan * half_turn) <
+            deflash::geometry::rotation_difference_deg(T, casting.T_reference_to_scan))
+          casting.T_reference_to_scan = casting.T_reference_to_scan * half_turn;
       }
       const bool has_path = result.path.has_value();
       if (!part_class.flash && has_path) ++w.false_paths;

@@ -151,6 +151,7 @@ struct CoarseResult {
   // (nearly) symmetric part: equivalent poses if it is symmetric, a coin toss if a small feature breaks it.
   double runner_up_fitness = 0;
   double runner_up_rotation_deg = 0, runner_up_translation_mm = 0;
+  Transform runner_up_T_reference_to_scan = Transform::Identity();
 };
 
 struct IcpResult {
@@ -178,6 +179,9 @@ struct RegistrationResult {
   std::size_t scan_coarse_points = 0;
   bool accepted = false;
   std::string rejection_reason;  // empty when accepted
+  // A coarse near-tie (runner-up fitness >= 95 % of the chosen pose's) refines both poses; true when the
+  // runner-up's refinement fitted better and became the answer.
+  bool runner_up_won = false;
   RegistrationTimings timings;
 };
 

@@ -112,6 +112,11 @@ struct CastingOptions {
   // so a seed gives the same outline, holes and flash with and without). What a machined or plainly
   // modelled part has, and what point references scanned from a golden part show.
   bool sharp_edges = false;
+  // Symmetric: a rounded rectangle with equal corners centred on the origin, no holes or bosses: the same
+  // after a half turn about +Z (two equally right poses). NearlySymmetric: the same with one boss off-centre,
+  // which alone tells the poses apart. Overrides shape, holes and bosses.
+  enum class Symmetry { None, Symmetric, NearlySymmetric };
+  Symmetry symmetry = Symmetry::None;
 };
 
 struct Casting {
