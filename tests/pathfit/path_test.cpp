@@ -20,25 +20,13 @@ namespace deflash::pathfit {
 namespace {
 
 using test::PlateOptions;
-
-PlateOptions tilted_plate(double spacing = 0.25) {
-  PlateOptions o;
-  o.spacing = spacing;
-  o.T_plate_to_scan.linear() = Eigen::AngleAxisd(0.4, Eigen::Vector3d(0.3, -1, 0.5).normalized()).toRotationMatrix();
-  o.T_plate_to_scan.translation() = Eigen::Vector3d(-30, 250, 410);
-  return o;
-}
+using test::frame_of;
+using test::tilted_plate;
 
 // The default plate, generated once for all tests (keeps the sanitizer run short).
 const test::Plate& default_plate() {
   static const test::Plate plate = test::make_plate(tilted_plate());
   return plate;
-}
-
-ProjectionFrame frame_of(const PlateOptions& o) {
-  // The caller knows the axis; the origin is anywhere on it (here 5 mm off the parting plane).
-  return make_projection_frame(o.T_plate_to_scan * Eigen::Vector3d(0, 0, 5),
-                               o.T_plate_to_scan.linear() * Eigen::Vector3d::UnitZ());
 }
 
 struct Result {
@@ -228,32 +216,5 @@ TEST(Path, WritesAPicture) {
 }
 
 // Speed on ~500k body points (run with --gtest_also_run_disabled_tests; no timing assertions).
-TEST(Path, DISABLED_Timing500k) {
-  const PlateOptions o = tilted_plate(0.18);
-  const test::Plate plate = test::make_plate(o);
-  const ProjectionFrame frame = frame_of(o);
-  const ClosestOnBody closest = [&o](const Eigen::Vector3d& x) { return test::plate_closest(o, x); };
-  using clock = std::chrono::steady_clock;
-  for (int rep = 0; rep < 3; ++rep) {
-    const std::clock_t c0 = std::clock();
-    const auto t0 = clock::now();
-    const Contour contour = trace_body_contour(plate.body, frame);
-    const auto t1 = clock::now();
-    const LiftedContour lifted = lift_contour(contour, frame, plate.flash, plate.heights, {}, &closest);
-    const auto t2 = clock::now();
-    const FitSplit split = split_fitting_verification(lifted);
-    const Nurbs curve = interpolate_cubic(split.fitting_points, true);
-    const auto t3 = clock::now();
-    const Validation v = validate_path(curve, split.verification_points);
-    const auto t4 = clock::now();
-    const double cpu_ms = 1000.0 * static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
-    auto ms = [](auto a, auto b) { return std::chrono::duration<double, std::milli>(b - a).count(); };
-    std::printf("%zu body, %zu flash points: contour %.1f ms, lift %.1f ms, split+fit %.2f ms, validation %.2f ms, "
-                "total %.1f ms, CPU time %.1f ms (E_rms %.4f mm)\n",
-                plate.body.size(), plate.flash.size(), ms(t0, t1), ms(t1, t2), ms(t2, t3), ms(t3, t4), ms(t0, t4),
-                cpu_ms, v.e_rms_mm);
-  }
-}
-
 }  // namespace
 }  // namespace deflash::pathfit

@@ -11,6 +11,7 @@
 
 #include "deflash/core/point_cloud.hpp"
 #include "deflash/geometry/surface.hpp"
+#include "deflash/pathfit/contour.hpp"
 
 namespace deflash::pathfit::test {
 
@@ -156,6 +157,21 @@ inline geometry::SurfacePoint plate_closest(const PlateOptions& o, const Eigen::
 inline double distance_to_true_path(const PlateOptions& o, const Eigen::Vector3d& x_scan) {
   const Eigen::Vector3d x = o.T_plate_to_scan.inverse() * x_scan;
   return std::hypot(o.outline.distance(x.head<2>()), x.z());
+}
+
+// The default test plate, tilted and moved off the origin in the scan.
+inline PlateOptions tilted_plate(double spacing = 0.25) {
+  PlateOptions o;
+  o.spacing = spacing;
+  o.T_plate_to_scan.linear() = Eigen::AngleAxisd(0.4, Eigen::Vector3d(0.3, -1, 0.5).normalized()).toRotationMatrix();
+  o.T_plate_to_scan.translation() = Eigen::Vector3d(-30, 250, 410);
+  return o;
+}
+
+// The caller knows the axis; the origin is anywhere on it (here 5 mm off the parting plane).
+inline ProjectionFrame frame_of(const PlateOptions& o) {
+  return make_projection_frame(o.T_plate_to_scan * Eigen::Vector3d(0, 0, 5),
+                               o.T_plate_to_scan.linear() * Eigen::Vector3d::UnitZ());
 }
 
 }  // namespace deflash::pathfit::test
