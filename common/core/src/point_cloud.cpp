@@ -25,14 +25,21 @@ std::vector<std::int32_t> point_index_by_cell(const PointCloud& cloud) {
   return point_at;
 }
 
-Bounds3f bounds(const PointCloud& cloud) {
-  require(!cloud.empty(), "bounds of an empty point cloud");
-  Bounds3f b{cloud.points.front(), cloud.points.front()};
-  for (const auto& p : cloud.points) {
+Bounds3f bounds(const PointCloud& cloud) { return bounds(cloud.points); }
+
+Bounds3f bounds(const std::vector<Point3f>& points) {
+  require(!points.empty(), "bounds of an empty point cloud");
+  Bounds3f b{points.front(), points.front()};
+  for (const auto& p : points) {
     b.min = {std::min(b.min.x, p.x), std::min(b.min.y, p.y), std::min(b.min.z, p.z)};
     b.max = {std::max(b.max.x, p.x), std::max(b.max.y, p.y), std::max(b.max.z, p.z)};
   }
   return b;
+}
+
+double diagonal_mm(const Bounds3f& b) {
+  const double dx = double(b.max.x) - b.min.x, dy = double(b.max.y) - b.min.y, dz = double(b.max.z) - b.min.z;
+  return std::sqrt(dx * dx + dy * dy + dz * dz);
 }
 
 float max_extent(const Bounds3f& b) {

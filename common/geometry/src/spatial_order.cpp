@@ -40,7 +40,8 @@ struct Box {
   }
 };
 
-Box bounds(const std::vector<Point3f>& points) {
+// In parallel: this runs on every 600k-point scan, where core::bounds' serial loop would show.
+Box parallel_bounds(const std::vector<Point3f>& points) {
   return geometry::parallel_reduce<Box>(
       points.size(), Box{},
       [&](std::size_t begin, std::size_t end) {
@@ -89,7 +90,7 @@ std::vector<std::uint32_t> sort_by_cell(const std::vector<Point3f>& points, cons
 
 std::vector<std::uint32_t> morton_order(const std::vector<Point3f>& points, const double origin[3], double cell_mm) {
   if (points.empty()) return {};
-  const Box box = bounds(points);
+  const Box box = parallel_bounds(points);
   double cells = 0;
   for (int a = 0; a < 3; ++a) cells = std::max(cells, (double(box.max[a]) - origin[a]) / cell_mm);
   int shift = 0;
@@ -99,7 +100,7 @@ std::vector<std::uint32_t> morton_order(const std::vector<Point3f>& points, cons
 
 std::vector<std::uint32_t> morton_order(const std::vector<Point3f>& points) {
   if (points.empty()) return {};
-  const Box box = bounds(points);
+  const Box box = parallel_bounds(points);
   // One cube over the largest side: cells stay cubic, so the curve's locality is the same along every axis.
   float side = 0;
   for (int a = 0; a < 3; ++a) side = std::max(side, box.max[a] - box.min[a]);

@@ -34,12 +34,8 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 Eigen::Vector3d bounds_centre(const std::vector<Point3f>& points) {
-  Eigen::Vector3d lo = geometry::to_eigen(points.front()), hi = lo;
-  for (const auto& p : points) {
-    lo = lo.cwiseMin(geometry::to_eigen(p));
-    hi = hi.cwiseMax(geometry::to_eigen(p));
-  }
-  return (lo + hi) / 2;
+  const Bounds3f b = bounds(points);
+  return (geometry::to_eigen(b.min) + geometry::to_eigen(b.max)) / 2;
 }
 
 ReferenceHandle finish(std::unique_ptr<ReferenceModel> model, const PipelineOptions& options) {

@@ -33,16 +33,6 @@ void require_finite(const std::vector<Point3f>& points, const std::string& what)
       throw Error(what + ": point " + std::to_string(i) + " is not finite");
 }
 
-double diagonal_of(const std::vector<Point3f>& points) {
-  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
-  Eigen::Vector3d hi = -lo;
-  for (const auto& p : points) {
-    lo = lo.cwiseMin(geometry::to_eigen(p));
-    hi = hi.cwiseMax(geometry::to_eigen(p));
-  }
-  return (hi - lo).norm();
-}
-
 // A size given explicitly at registration must be the one the reference was prepared with.
 void require_same(double requested, double prepared, const std::string& name) {
   if (requested == 0) return;  // auto: whatever the reference resolved
@@ -84,7 +74,7 @@ PreparedReference prepare_reference(const std::vector<Point3f>& points, const st
   detail::require_three_dimensional(detail::principal_spread(points), "reference");
 
   PreparedReference ref;
-  ref.diagonal_mm = diagonal_of(points);
+  ref.diagonal_mm = diagonal_mm(bounds(points));
   const SamplingOptions& s = options.sampling;
   ResolvedSampling& r = ref.sampling;
   r.coarse_voxel_mm = s.coarse_voxel_mm > 0 ? s.coarse_voxel_mm : ref.diagonal_mm / kCoarseVoxelsPerDiagonal;
@@ -135,6 +125,16 @@ PreparedReference prepare_reference(const std::vector<Point3f>& points, const st
 }
 
 namespace {
+
+// RANSAC's inlier distance and the first ICP level, in coarse voxels: a point of a correctly placed
+// coarse sample lies within about one voxel of its match, half a voxel more for noise and sampling.
+constexpr double kCoarseDistanceVoxels = 1.5;
+// The middle ICP level, in coarse voxels: tight enough that flash (up to a few mm) stops pulling.
+constexpr double kMiddleLevelVoxels = 0.4;
+// The last level, in reference point spacings (at least the fine voxel): the local planes' reach.
+constexpr double kFinalLevelSpacings = 3.0;
+// A level's robust kernel starts at this many times the previous level's final scale.
+constexpr double kKernelCarryOver = 4.0;
 
 // Coarse fitness of the runner-up from this fraction of the chosen pose's on: both poses are refined.
 constexpr double kNearTie = 0.95;
@@ -203,7 +203,7 @@ RegistrationResult register_to_scan(const PreparedReference& reference, const st
 
   // 3. RANSAC.
   RansacOptions ransac = options.ransac;
-  if (ransac.distance_mm <= 0) ransac.distance_mm = 1.5 * sampling.coarse_voxel_mm;
+  if (ransac.distance_mm <= 0) ransac.distance_mm = kCoarseDistanceVoxels * sampling.coarse_voxel_mm;
   result.coarse = ransac_on_correspondences(reference.coarse_points, coarse, pairs, *reference.coarse_tree, ransac,
                                             options.ransac.min_edge_length_voxels * sampling.coarse_voxel_mm);
   result.timings.ransac_ms = lap.lap_ms();
@@ -219,8 +219,8 @@ RegistrationResult register_to_scan(const PreparedReference& reference, const st
   // 4. ICP scan -> reference over shrinking correspondence distances.
   std::vector<double> levels = options.fine.level_distances_mm;
   if (levels.empty())
-    levels = {1.5 * sampling.coarse_voxel_mm, 0.4 * sampling.coarse_voxel_mm,
-              std::max(sampling.fine_voxel_mm, 3 * reference.target_spacing_mm)};
+    levels = {kCoarseDistanceVoxels * sampling.coarse_voxel_mm, kMiddleLevelVoxels * sampling.coarse_voxel_mm,
+              std::max(sampling.fine_voxel_mm, kFinalLevelSpacings * reference.target_spacing_mm)};
   const std::vector<Point3f> intermediate = strided(fine, options.fine.intermediate_max_points);
   const std::vector<Point3f> final_sample = strided(fine, options.fine.final_max_points);
   result.scan_fine_points = final_sample.size();
@@ -236,7 +236,7 @@ RegistrationResult register_to_scan(const PreparedReference& reference, const st
       IcpOptions icp_options = options.fine.icp;
       icp_options.max_correspondence_distance_mm = levels[level];
       if (level > 0 && icp_options.initial_kernel_scale_mm <= 0 && previous_scale > 0)
-        icp_options.initial_kernel_scale_mm = 4 * previous_scale;
+        icp_options.initial_kernel_scale_mm = kKernelCarryOver * previous_scale;
       const geometry::KdTree& target = first ? *reference.coarse_tree : *reference.target_tree;
       const std::vector<Point3f>& normals = first ? reference.coarse_normals : reference.target_normals;
       fine_result = detail::icp(source, target, normals, T_scan_to_reference, icp_options, last);

@@ -66,9 +66,12 @@ std::vector<std::int32_t> point_index_by_cell(const PointCloud& cloud);
 
 // Axis-aligned bounds of the points; throws Error for an empty cloud.
 Bounds3f bounds(const PointCloud& cloud);
+Bounds3f bounds(const std::vector<Point3f>& points);
 
 // Largest side of the axis-aligned bounds, mm; 0 for fewer than two distinct points.
 float max_extent(const Bounds3f& bounds);
+// Length of the bounds' diagonal, mm (computed in double).
+double diagonal_mm(const Bounds3f& bounds);
 
 // Checks the invariants above (attribute sizes, grid indices in range and increasing, finite points) and
 // throws Error naming the first broken one. `what` names the cloud in the message (e.g. a file name).
