@@ -159,11 +159,22 @@ SurfaceNormals estimate_surface_normals(const std::vector<Point3f>& points, cons
   out.normals.resize(n);
   std::vector<std::uint8_t> shifted(n, 0);
   const float factor = static_cast<float>(o.flatter_factor), pass = static_cast<float>(o.plane_pass_fraction);
+  // Most points lie on a face or a smooth patch, as flat as the surface gets: their own plane is the one
+  // to keep, and the search (144 candidates each) is spent only on the rest. "As flat as it gets" is twice
+  // the median residual (the noise and curvature floor of this cloud).
+  std::vector<float> sorted_residual = residual;
+  const auto middle = sorted_residual.begin() + static_cast<std::ptrdiff_t>(n / 2);
+  std::nth_element(sorted_residual.begin(), middle, sorted_residual.end());
+  const float flat = 2 * *middle;
   parallel_for(n, [&](std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i) {
       const Eigen::Vector3f p = to_eigenf(points[i]);
       std::size_t best = i;
       float best_residual = residual[i];
+      if (best_residual <= flat) {
+        out.normals[i] = Point3f{normal[i].x(), normal[i].y(), normal[i].z()};
+        continue;
+      }
       for (std::size_t a = 0; a < k; ++a) {
         const std::uint32_t via = neighbours[i * k + a];
         for (std::size_t b = 0; b < k; ++b) {

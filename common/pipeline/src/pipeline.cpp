@@ -47,7 +47,8 @@ ReferenceHandle finish(std::unique_ptr<ReferenceModel> model, const PipelineOpti
 
 // Normals of a point reference: taken from nx/ny/nz when the file has them (CAD exports usually do),
 // else estimated and oriented outward.
-std::vector<Point3f> reference_normals(const PointCloud& cloud, const PipelineOptions& options, bool& estimated) {
+std::vector<Point3f> reference_normals(const PointCloud& cloud, const geometry::KdTree& tree, const PipelineOptions& options,
+                                       bool& estimated) {
   const PointAttribute* nx = cloud.find_attribute("nx");
   const PointAttribute* ny = cloud.find_attribute("ny");
   const PointAttribute* nz = cloud.find_attribute("nz");
@@ -64,7 +65,6 @@ std::vector<Point3f> reference_normals(const PointCloud& cloud, const PipelineOp
   // Estimated once per reference (a cell caches the prepared reference), respecting sharp edges: a
   // chamfered normal at an edge would pass both faces into the local plane and read the edge as flash.
   estimated = true;
-  const geometry::KdTree tree(cloud.points);
   geometry::SurfaceNormalOptions normal_options;
   normal_options.plane_neighbours = options.reference.normal_neighbours;
   normal_options.orientation_neighbours = std::min(normal_options.orientation_neighbours, normal_options.plane_neighbours - 1);
@@ -135,8 +135,9 @@ ReferenceHandle make_reference(const PointCloud& cloud, const PipelineOptions& o
   model->info.file = label;
   model->info.kind = "points";
   model->points = cloud.points;
-  model->normals = reference_normals(cloud, options, model->info.normals_estimated);
-  model->surface = std::make_unique<segmentation::PointCloudSurface>(model->points, model->normals, options.surface);
+  geometry::KdTree tree(cloud.points);  // for the normals and then the surface: built once
+  model->normals = reference_normals(cloud, tree, options, model->info.normals_estimated);
+  model->surface = std::make_unique<segmentation::PointCloudSurface>(std::move(tree), model->normals, options.surface);
   return finish(std::move(model), options);
 }
 

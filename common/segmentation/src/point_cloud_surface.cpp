@@ -82,8 +82,8 @@ struct PointCloudSurface::Impl {
     return std::min(n, k_max);
   }
 
-  Impl(std::vector<Point3f> points, std::vector<Point3f> n, const PointCloudSurfaceOptions& o)
-      : tree(std::move(points)), normals(std::move(n)), options(o) {}
+  Impl(geometry::KdTree t, std::vector<Point3f> n, const PointCloudSurfaceOptions& o)
+      : tree(std::move(t)), normals(std::move(n)), options(o) {}
 
   // The local plane from neighbours sorted by closer(): the first plane_neighbours give the position
   // (and, for PlaneFit, the normal); the first normal_neighbours give the PCA normal.
@@ -193,6 +193,12 @@ struct PointCloudSurface::Impl {
 };
 
 PointCloudSurface::PointCloudSurface(std::vector<Point3f> points, std::vector<Point3f> outward_normals,
+                                     const PointCloudSurfaceOptions& options)
+    : PointCloudSurface((require(!points.empty(), "point cloud surface: the reference has no points"),
+                         geometry::KdTree(std::move(points))),
+                        std::move(outward_normals), options) {}
+
+PointCloudSurface::PointCloudSurface(geometry::KdTree tree, std::vector<Point3f> outward_normals,
                                      const PointCloudSurfaceOptions& options) {
   require(options.plane_neighbours >= 3 && options.plane_neighbours <= 64,
           "point cloud surface: plane_neighbours must be in [3, 64], got " + std::to_string(options.plane_neighbours));
@@ -202,13 +208,12 @@ PointCloudSurface::PointCloudSurface(std::vector<Point3f> points, std::vector<Po
                 std::to_string(options.plane_neighbours) + ", 256], got " + std::to_string(options.normal_neighbours));
   require(std::isfinite(options.face_angle_deg) && options.face_angle_deg > 0 && options.face_angle_deg <= 180,
           "point cloud surface: face_angle_deg must be in (0, 180] deg, got " + std::to_string(options.face_angle_deg));
-  require(!points.empty(), "point cloud surface: the reference has no points");
-  require(outward_normals.size() == points.size(),
+  require(outward_normals.size() == tree.size(),
           "point cloud surface: " + std::to_string(outward_normals.size()) + " normals for " +
-              std::to_string(points.size()) + " reference points (one outward normal per point needed)");
+              std::to_string(tree.size()) + " reference points (one outward normal per point needed)");
   const std::size_t k_max =
       options.normal == NormalEstimate::Pca ? options.normal_neighbours : options.plane_neighbours;
-  require(points.size() >= k_max, "point cloud surface: the reference has " + std::to_string(points.size()) +
+  require(tree.size() >= k_max, "point cloud surface: the reference has " + std::to_string(tree.size()) +
                                       " points, fewer than the " + std::to_string(k_max) + " neighbours a local plane needs");
   for (std::size_t i = 0; i < outward_normals.size(); ++i) {
     const Eigen::Vector3d n = geometry::to_eigen(outward_normals[i]);
@@ -216,7 +221,7 @@ PointCloudSurface::PointCloudSurface(std::vector<Point3f> points, std::vector<Po
             "point cloud surface: normal " + std::to_string(i) + " is not a unit vector (length " +
                 std::to_string(n.norm()) + ")");
   }
-  impl_ = std::make_unique<Impl>(std::move(points), std::move(outward_normals), options);
+  impl_ = std::make_unique<Impl>(std::move(tree), std::move(outward_normals), options);
   impl_->k_max = k_max;
   impl_->face_cosine = static_cast<float>(std::cos(options.face_angle_deg * M_PI / 180.0));
   // Grid cells of 1.5 times the typical k-th neighbour distance: a query on the surface then has its k

@@ -61,6 +61,9 @@ class PointCloudSurface final : public geometry::Surface {
   // invalid options.
   PointCloudSurface(std::vector<Point3f> points, std::vector<Point3f> outward_normals,
                     const PointCloudSurfaceOptions& options = {});
+  // The same over a KD-tree already built on the points (the one their normals were estimated with).
+  PointCloudSurface(geometry::KdTree tree, std::vector<Point3f> outward_normals,
+                    const PointCloudSurfaceOptions& options = {});
   ~PointCloudSurface() override;
   PointCloudSurface(PointCloudSurface&&) noexcept;
   PointCloudSurface& operator=(PointCloudSurface&&) noexcept;
