@@ -7,6 +7,7 @@
 #include <string>
 #include <ctime>
 
+#include "deflash/core/stopwatch.hpp"
 #include "deflash/geometry/geometry.hpp"
 #include "deflash/geometry/parallel.hpp"
 #include "deflash/registration/registration.hpp"
@@ -21,9 +22,7 @@ double cpu_ms() {
   clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
   return double(ts.tv_sec) * 1e3 + double(ts.tv_nsec) * 1e-6;
 }
-double ms_since(std::chrono::steady_clock::time_point t) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
-}
+using deflash::ms_since;
 }  // namespace
 
 int main(int argc, char** argv) {

@@ -22,6 +22,7 @@
 #include "deflash/pipeline/pipeline.hpp"
 #include "deflash/pipeline/summary.hpp"
 #include "deflash/io/file.hpp"
+#include "deflash/core/stopwatch.hpp"
 #include "deflash/robot/calibration.hpp"
 #include "deflash/process/cell_job.hpp"
 #include "deflash/robot/rapid.hpp"
@@ -32,9 +33,7 @@ namespace {
 namespace pipeline = deflash::pipeline;
 using Clock = std::chrono::steady_clock;
 
-double ms_since(Clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-}
+using deflash::ms_since;
 
 int run_command(const std::filesystem::path& reference_file, const std::filesystem::path& scan_file,
                 const std::filesystem::path& out_dir, const std::filesystem::path& config_file,
