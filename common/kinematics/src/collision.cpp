@@ -11,23 +11,8 @@
 namespace deflash::kinematics {
 namespace {
 
-constexpr std::array<double, 6> kUrAlpha = {kPi / 2, 0, 0, kPi / 2, -kPi / 2, 0};
 
-Eigen::Isometry3d dh(double theta, double d, double a, double alpha) {
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.rotate(Eigen::AngleAxisd(theta, Eigen::Vector3d::UnitZ()));
-  T.translate(Eigen::Vector3d(a, 0, d));
-  T.rotate(Eigen::AngleAxisd(alpha, Eigen::Vector3d::UnitX()));
-  return T;
-}
 
-Eigen::Isometry3d about(const Eigen::Vector3d& point, const Eigen::Vector3d& direction, double angle) {
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.translate(point);
-  T.rotate(Eigen::AngleAxisd(angle, direction));
-  T.translate(-point);
-  return T;
-}
 
 // A capsule between two points, inflated by `extra`, as an FCL object (FCL capsules lie along z, centred).
 std::unique_ptr<fcl::CollisionObjectd> capsule(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double radius) {

@@ -10,14 +10,6 @@
 namespace deflash::kinematics {
 namespace {
 
-// Rotation by angle about the axis through point (direction unit).
-Eigen::Isometry3d about(const Eigen::Vector3d& point, const Eigen::Vector3d& direction, double angle) {
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.translate(point);
-  T.rotate(Eigen::AngleAxisd(angle, direction));
-  T.translate(-point);
-  return T;
-}
 
 Joints internal_angles(const RobotModel& m, const Joints& q) {
   Joints t{};

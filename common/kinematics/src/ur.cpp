@@ -9,21 +9,13 @@
 namespace deflash::kinematics {
 namespace {
 
-constexpr std::array<double, 6> kAlpha = {kPi / 2, 0, 0, kPi / 2, -kPi / 2, 0};
 
-Eigen::Isometry3d dh(double theta, double d, double a, double alpha) {
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.rotate(Eigen::AngleAxisd(theta, Eigen::Vector3d::UnitZ()));
-  T.translate(Eigen::Vector3d(a, 0, d));
-  T.rotate(Eigen::AngleAxisd(alpha, Eigen::Vector3d::UnitX()));
-  return T;
-}
 
 }  // namespace
 
 Eigen::Isometry3d ur_forward(const RobotModel& m, const Joints& q) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  for (std::size_t i = 0; i < 6; ++i) T = T * dh(q[i], m.d_mm[i], m.a_mm[i], kAlpha[i]);
+  for (std::size_t i = 0; i < 6; ++i) T = T * dh(q[i], m.d_mm[i], m.a_mm[i], kUrAlpha[i]);
   return T;
 }
 
@@ -40,7 +32,7 @@ std::vector<IkSolution> ur_inverse(const RobotModel& m, const Eigen::Isometry3d&
   const double theta1[2] = {phi + alpha, phi + kPi - alpha};
   for (int shoulder = 0; shoulder < 2; ++shoulder) {
     const double t1 = theta1[shoulder];
-    const Eigen::Isometry3d T16 = dh(t1, d1, 0, kAlpha[0]).inverse() * T06;
+    const Eigen::Isometry3d T16 = dh(t1, d1, 0, kUrAlpha[0]).inverse() * T06;
     // In frame 1: R16 = Rz(q2 + q3 + q4) Ry(-q5) Rz(q6).
     const Eigen::Matrix3d R16 = T16.linear();
     const double c5 = std::clamp(R16(2, 2), -1.0, 1.0);
