@@ -234,6 +234,7 @@ CoarseResult ransac_on_correspondences(const std::vector<Point3f>& reference_poi
         geometry::translation_difference_mm(T, result.T_reference_to_scan) < same_translation_mm)
       continue;
     const double fitness = double(score.inliers) / double(scan_points.size());
+    result.other_poses.push_back({T, fitness});
     if (fitness > result.runner_up_fitness) {
       result.runner_up_fitness = fitness;
       result.runner_up_T_reference_to_scan = geometry::orthonormalized(T);

@@ -249,10 +249,11 @@ RegistrationResult register_to_scan(const PreparedReference& reference, const st
   };
   result.fine = refine(result.coarse.T_reference_to_scan);
   // A near-tie on the coarse clouds (a nearly symmetric part: a boss, a draft or a fillet tells the poses
-  // apart only at the fine scale) is decided by refining the other pose too and keeping the better fit.
+  // apart only at the fine scale) is decided by refining every near-tied pose and keeping the best fit.
   const CoarseResult& c = result.coarse;
-  if (c.runner_up_fitness >= kNearTie * c.fitness) {
-    const IcpResult other = refine(c.runner_up_T_reference_to_scan);
+  for (const CoarseResult::OtherPose& pose : c.other_poses) {
+    if (pose.fitness < kNearTie * c.fitness) continue;
+    const IcpResult other = refine(pose.T_reference_to_scan);
     if (better_fit(other, result.fine)) {
       result.fine = other;
       result.runner_up_won = true;

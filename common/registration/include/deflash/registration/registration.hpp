@@ -152,6 +152,13 @@ struct CoarseResult {
   double runner_up_fitness = 0;
   double runner_up_rotation_deg = 0, runner_up_translation_mm = 0;
   Transform runner_up_T_reference_to_scan = Transform::Identity();
+  // Every re-scored hypothesis that is another pose, with its fitness (a part symmetric in several ways
+  // has several near-ties: all of them are refined).
+  struct OtherPose {
+    Transform T_reference_to_scan;
+    double fitness = 0;
+  };
+  std::vector<OtherPose> other_poses;
 };
 
 struct IcpResult {
@@ -179,8 +186,8 @@ struct RegistrationResult {
   std::size_t scan_coarse_points = 0;
   bool accepted = false;
   std::string rejection_reason;  // empty when accepted
-  // A coarse near-tie (runner-up fitness >= 95 % of the chosen pose's) refines both poses; true when the
-  // runner-up's refinement fitted better and became the answer.
+  // A coarse near-tie (another pose's fitness >= 95 % of the chosen pose's) refines every such pose; true
+  // when one of them fitted better than the chosen one and became the answer.
   bool runner_up_won = false;
   RegistrationTimings timings;
 };
