@@ -18,6 +18,10 @@ packages=(
   libyaml-cpp-dev                      # pipeline configuration files
   libssl-dev                           # SHA-256 digests of audit recordings (libcrypto)
   libfcl-dev                           # collision check of arm and tool against part and fixture
+  libsqlite3-dev                       # the cell's durable job store (WAL)
+  libcpp-httplib-dev                   # HTTP: the operator's web view, ABB Robot Web Services
+  libcurl4-openssl-dev                 # HTTP client: ABB Robot Web Services
+  chromium                             # headless browser for the tests of the operator's web view
 )
 
 # Node.js runs the independent MCAP reader of the audit tests (tests/audit/reader, npm packages); any

@@ -129,6 +129,15 @@ std::string describe(const std::string& topic, const std::vector<std::uint8_t>& 
     if (!message.empty()) line += ": " + message;
     return line;
   }
+  if (topic == deflash_bus_TOPIC_JOB_CONTROL) {
+    const dds::Deserialized<deflash_bus_JobControl> m(cdr.data(), cdr.size());
+    std::string line = std::string(m->command == deflash_bus_JOB_COMMAND_RELEASE ? "release" : "abort  ") +
+                       "     by '" + std::string(dds::bounded_view(m->issued_by)) + "' from " +
+                       std::string(dds::bounded_view(m->origin));
+    const std::string reason(dds::bounded_view(m->reason));
+    if (!reason.empty()) line += ": " + reason;
+    return line;
+  }
   if (topic == deflash_bus_TOPIC_SCAN) {
     const dds::Deserialized<deflash_bus_ScanSample> m(cdr.data(), cdr.size());
     return "scan        " + cloud_summary(m->scan) + " (" + std::to_string(m->points_read) + " read, " +

@@ -28,6 +28,7 @@ SampleKeys job_and_context(const std::vector<std::uint8_t>& cdr) {
 SampleKeys keys_of(const std::string& topic, const std::vector<std::uint8_t>& cdr) {
   if (topic == deflash_bus_TOPIC_JOB_REQUEST) return job_only<deflash_bus_JobRequest>(cdr);
   if (topic == deflash_bus_TOPIC_JOB_STATUS) return job_only<deflash_bus_JobStatus>(cdr);
+  if (topic == deflash_bus_TOPIC_JOB_CONTROL) return job_only<deflash_bus_JobControl>(cdr);
   if (topic == deflash_bus_TOPIC_POINT_CLOUD) return job_only<deflash_bus_PointCloudSample>(cdr);
   if (topic == deflash_bus_TOPIC_WORKER_HEARTBEAT) return {};
   if (topic == deflash_bus_TOPIC_REFERENCE_MODEL) {

@@ -24,6 +24,7 @@ std::vector<TopicEntry> make_bus_topics() {
   std::vector<TopicEntry> topics;
   topics.push_back(entry<deflash_bus_JobRequest>(qos::job_requests()));
   topics.push_back(entry<deflash_bus_JobStatus>(qos::job_status()));
+  topics.push_back(entry<deflash_bus_JobControl>(qos::job_requests()));
   topics.push_back(entry<deflash_bus_WorkerHeartbeat>(qos::worker_presence(), qos::worker_presence_reader()));
   topics.push_back(entry<deflash_bus_PointCloudSample>(qos::point_clouds()));
   topics.push_back(entry<deflash_bus_ReferenceModel>(qos::stage_results()));

@@ -5,6 +5,7 @@
 #include <dds/dds.h>
 
 #include "cloud.h"
+#include "control.h"
 #include "job.h"
 #include "presence.h"
 #include "robot.h"
@@ -25,6 +26,12 @@ template <>
 struct TopicDescriptor<deflash_bus_JobStatus> {
   static const dds_topic_descriptor_t& descriptor() noexcept { return deflash_bus_JobStatus_desc; }
   static constexpr const char* topic_name = deflash_bus_TOPIC_JOB_STATUS;
+};
+
+template <>
+struct TopicDescriptor<deflash_bus_JobControl> {
+  static const dds_topic_descriptor_t& descriptor() noexcept { return deflash_bus_JobControl_desc; }
+  static constexpr const char* topic_name = deflash_bus_TOPIC_JOB_CONTROL;
 };
 
 template <>
