@@ -34,5 +34,12 @@ enable_testing()
 add_subdirectory(idl)
 add_subdirectory(common)
 add_subdirectory(services)
-add_subdirectory(tools)
+# The command-line programs (deflash, deflashctl, the recorder, generators, benchmarks). The sanitizer build
+# of tools/test.sh leaves them out: the tests that run programs as processes (the cell, the recorder, the
+# command lines) are slow multi-process tests and run once, in the Release build; every library test runs
+# in both (a test executable that needs a program is defined only `if(TARGET <program>)`).
+option(DEFLASH_TOOLS "Build the programs under tools/" ON)
+if(DEFLASH_TOOLS)
+  add_subdirectory(tools)
+endif()
 add_subdirectory(tests)

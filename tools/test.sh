@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Sets up and runs every test: the Release build, then the same suite under ASan + UBSan.
+# Sets up and runs every test: the Release build, then under ASan + UBSan every test that runs no program
+# of tools/ (the multi-process tests of the cell, the recorder and the command lines run once, in Release).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 jobs=$(nproc)
