@@ -36,5 +36,30 @@ TEST(RegisterCasting, RecoversTheTruePoseOfGeneratedCastings) {
   }
 }
 
+// A plain slab (rounded rectangle, nothing on top) looks nearly the same upside down: only its drafts and
+// top fillet tell. The half turn about the part's +Z maps it exactly onto itself (either pose is right),
+// a flip never does. Before the reference's near-symmetries were refined, these seeds came out flipped (17)
+// or were refused by the RMSE gate (4, 20), at full size (600k/200k points, the bench's symmetric-mesh
+// class); seed 17 is checked here, at that size.
+TEST(RegisterCasting, ASlabIsNeverTakenUpsideDown) {
+  synthetic::CastingOptions options;
+  options.seed = 17;
+  options.symmetry = synthetic::CastingOptions::Symmetry::Symmetric;
+  const synthetic::Casting casting = synthetic::generate_casting(options);
+  const PreparedReference reference = prepare_reference(casting.reference.points, normals_of(casting.reference));
+  // The flips about the slab's long and short axes are near-symmetries of the reference.
+  int flips = 0;
+  for (const geometry::Transform& S : reference.near_symmetries) flips += S(2, 2) < -0.99 ? 1 : 0;
+  EXPECT_GE(flips, 1);
+  const RegistrationResult r = register_to_scan(reference, casting.scan.points);
+  ASSERT_TRUE(r.accepted) << r.rejection_reason;
+  geometry::Transform half_turn = geometry::Transform::Identity();
+  half_turn(0, 0) = half_turn(1, 1) = -1;  // about the part's +Z through its origin (the outline's centre)
+  const double error =
+      std::min(geometry::rotation_difference_deg(r.T_reference_to_scan, casting.T_reference_to_scan),
+               geometry::rotation_difference_deg(r.T_reference_to_scan, casting.T_reference_to_scan * half_turn));
+  EXPECT_LT(error, 0.01) << error << " deg from the true pose";
+}
+
 }  // namespace
 }  // namespace deflash::registration

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 
+#include <Eigen/Eigenvalues>
+
 #include "deflash/core/error.hpp"
 #include "deflash/geometry/parallel.hpp"
 #include "deflash/core/format.hpp"
@@ -26,6 +28,55 @@ constexpr double kFineVoxelsPerDiagonal = 120;
 constexpr double kTargetVoxelsPerFineVoxel = 2;
 constexpr double kFeatureRadiusVoxels = 5;  // FPFH support, in coarse voxels
 constexpr std::size_t kOrientNeighbours = 10;
+// A half turn about a principal axis is a near-symmetry when this fraction of the coarse reference points
+// lands within kSymmetryDistanceVoxels coarse voxels of the reference again.
+constexpr double kNearSymmetryFitness = 0.9;
+constexpr double kSymmetryDistanceVoxels = 1.5;
+
+// Fraction of `points` that T moves to within `distance_mm` of a point of `tree`.
+double fitness_under(const Transform& T, const std::vector<Point3f>& points, const geometry::KdTree& tree,
+                     double distance_mm) {
+  const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
+  const Eigen::Vector3d t = T.topRightCorner<3, 1>();
+  const double threshold2 = distance_mm * distance_mm;
+  const std::size_t inside = geometry::parallel_reduce<std::size_t>(
+      points.size(), std::size_t{0},
+      [&](std::size_t begin, std::size_t end) {
+        std::size_t c = 0;
+        for (std::size_t i = begin; i < end; ++i) {
+          const Point3f q = geometry::to_point(Eigen::Vector3d(R * geometry::to_eigen(points[i]) + t));
+          c += tree.nearest(q).squared_distance_mm2 < threshold2 ? 1 : 0;
+        }
+        return c;
+      },
+      [](std::size_t& total, std::size_t part) { total += part; }, 512);
+  return points.empty() ? 0.0 : double(inside) / double(points.size());
+}
+
+// The half turns about the principal axes of `points` (through their centroid) under which the points
+// nearly map onto themselves.
+std::vector<Transform> find_near_symmetries(const std::vector<Point3f>& points, const geometry::KdTree& tree,
+                                            double distance_mm) {
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const Point3f& p : points) centroid += geometry::to_eigen(p);
+  centroid /= double(points.size());
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+  for (const Point3f& p : points) {
+    const Eigen::Vector3d d = geometry::to_eigen(p) - centroid;
+    covariance += d * d.transpose();
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(covariance);
+  std::vector<Transform> symmetries;
+  for (int k = 0; k < 3; ++k) {
+    const Eigen::Vector3d axis = solver.eigenvectors().col(k).normalized();
+    const Eigen::Matrix3d half_turn = 2.0 * axis * axis.transpose() - Eigen::Matrix3d::Identity();
+    Transform S = Transform::Identity();
+    S.topLeftCorner<3, 3>() = half_turn;
+    S.topRightCorner<3, 1>() = centroid - half_turn * centroid;
+    if (fitness_under(S, points, tree, distance_mm) >= kNearSymmetryFitness) symmetries.push_back(S);
+  }
+  return symmetries;
+}
 
 void require_finite(const std::vector<Point3f>& points, const std::string& what) {
   for (std::size_t i = 0; i < points.size(); ++i)
@@ -102,6 +153,8 @@ PreparedReference prepare_reference(const std::vector<Point3f>& points, const st
   }
   ref.coarse_features = compute_fpfh(ref.coarse_points, ref.coarse_normals, *coarse_tree, r.feature_radius_mm,
                                      r.feature_max_neighbours);
+  ref.near_symmetries =
+      find_near_symmetries(ref.coarse_points, *coarse_tree, kSymmetryDistanceVoxels * r.coarse_voxel_mm);
   ref.coarse_tree = std::move(coarse_tree);
 
   // ICP target: original surface points and their exact normals, thinned to one per target voxel.
@@ -254,6 +307,18 @@ RegistrationResult register_to_scan(const PreparedReference& reference, const st
   for (const CoarseResult::OtherPose& pose : c.other_poses) {
     if (pose.fitness < kNearTie * c.fitness) continue;
     const IcpResult other = refine(pose.T_reference_to_scan);
+    if (better_fit(other, result.fine)) {
+      result.fine = other;
+      result.runner_up_won = true;
+    }
+  }
+  // The coarse pose under each near-symmetry of the reference (RANSAC may not even have drawn the other
+  // one): refined when it explains the coarse scan nearly as well.
+  for (const Transform& S : reference.near_symmetries) {
+    const Transform T = c.T_reference_to_scan * S;
+    const double fitness = fitness_under(geometry::inverse_rigid(T), coarse, *reference.coarse_tree, ransac.distance_mm);
+    if (fitness < kNearTie * c.fitness) continue;
+    const IcpResult other = refine(T);
     if (better_fit(other, result.fine)) {
       result.fine = other;
       result.runner_up_won = true;

@@ -129,6 +129,10 @@ struct PreparedReference {
   // ICP target (reference frame): original points with their given normals.
   std::vector<Point3f> target_normals;
   std::shared_ptr<const geometry::KdTree> target_tree;  // target_tree->points() are the target points
+  // Half turns about the reference's principal axes (through its centroid, reference frame) that map it
+  // nearly onto itself at the coarse scale: a slab looks the same upside down. Every registration also
+  // refines the coarse pose composed with each, so that a fine feature (a draft, a fillet) decides.
+  std::vector<Transform> near_symmetries;
 };
 
 // points: mm, reference frame; normals: outward unit normals, one per point (from mesh sampling or
