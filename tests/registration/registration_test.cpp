@@ -328,6 +328,9 @@ TEST(PreparedReference, ResolvesAutoSizesFromTheDiagonal) {
   EXPECT_EQ(r.coarse_points.size(), r.coarse_normals.size());
   EXPECT_EQ(r.target_tree->size(), r.target_normals.size());
   EXPECT_GT(r.target_spacing_mm, 0);
+  // Bosses on one face, holes off-centre: no half turn maps the plate nearly onto itself, so a registration
+  // refines no extra pose.
+  EXPECT_TRUE(r.near_symmetries.empty()) << r.near_symmetries.size() << " near-symmetries";
   // Copies share the trees: cheap to hand to several services.
   const PreparedReference copy = r;
   EXPECT_EQ(copy.target_tree.get(), r.target_tree.get());

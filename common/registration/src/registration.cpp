@@ -29,9 +29,11 @@ constexpr double kTargetVoxelsPerFineVoxel = 2;
 constexpr double kFeatureRadiusVoxels = 5;  // FPFH support, in coarse voxels
 constexpr std::size_t kOrientNeighbours = 10;
 // A half turn about a principal axis is a near-symmetry when this fraction of the coarse reference points
-// lands within kSymmetryDistanceVoxels coarse voxels of the reference again.
+// lands within kSymmetryDistanceVoxels coarse voxels of the reference surface (its ICP target points)
+// again: close enough that only fine features (drafts, fillets, a small boss) tell the two poses apart,
+// and far tighter than RANSAC's distance, at which a flipped plate with bosses and holes still scores high.
 constexpr double kNearSymmetryFitness = 0.9;
-constexpr double kSymmetryDistanceVoxels = 1.5;
+constexpr double kSymmetryDistanceVoxels = 0.4;
 
 // Fraction of `points` that T moves to within `distance_mm` of a point of `tree`.
 double fitness_under(const Transform& T, const std::vector<Point3f>& points, const geometry::KdTree& tree,
@@ -53,9 +55,9 @@ double fitness_under(const Transform& T, const std::vector<Point3f>& points, con
   return points.empty() ? 0.0 : double(inside) / double(points.size());
 }
 
-// The half turns about the principal axes of `points` (through their centroid) under which the points
-// nearly map onto themselves.
-std::vector<Transform> find_near_symmetries(const std::vector<Point3f>& points, const geometry::KdTree& tree,
+// The half turns about the principal axes of `points` (through their centroid) that move the points to
+// within distance_mm of `surface` (the same part, more densely sampled).
+std::vector<Transform> find_near_symmetries(const std::vector<Point3f>& points, const geometry::KdTree& surface,
                                             double distance_mm) {
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
   for (const Point3f& p : points) centroid += geometry::to_eigen(p);
@@ -73,7 +75,7 @@ std::vector<Transform> find_near_symmetries(const std::vector<Point3f>& points, 
     Transform S = Transform::Identity();
     S.topLeftCorner<3, 3>() = half_turn;
     S.topRightCorner<3, 1>() = centroid - half_turn * centroid;
-    if (fitness_under(S, points, tree, distance_mm) >= kNearSymmetryFitness) symmetries.push_back(S);
+    if (fitness_under(S, points, surface, distance_mm) >= kNearSymmetryFitness) symmetries.push_back(S);
   }
   return symmetries;
 }
@@ -153,8 +155,6 @@ PreparedReference prepare_reference(const std::vector<Point3f>& points, const st
   }
   ref.coarse_features = compute_fpfh(ref.coarse_points, ref.coarse_normals, *coarse_tree, r.feature_radius_mm,
                                      r.feature_max_neighbours);
-  ref.near_symmetries =
-      find_near_symmetries(ref.coarse_points, *coarse_tree, kSymmetryDistanceVoxels * r.coarse_voxel_mm);
   ref.coarse_tree = std::move(coarse_tree);
 
   // ICP target: original surface points and their exact normals, thinned to one per target voxel.
@@ -173,6 +173,8 @@ PreparedReference prepare_reference(const std::vector<Point3f>& points, const st
   }
   auto target_tree = std::make_shared<geometry::KdTree>(std::move(target_points));
   ref.target_spacing_mm = detail::median_spacing(*target_tree);
+  ref.near_symmetries =
+      find_near_symmetries(ref.coarse_points, *target_tree, kSymmetryDistanceVoxels * r.coarse_voxel_mm);
   ref.target_tree = std::move(target_tree);
   return ref;
 }
