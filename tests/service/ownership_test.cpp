@@ -132,6 +132,15 @@ TEST(JobStatuses, ALateNonFinalReportDoesNotReopenAFinishedJob) {
   EXPECT_EQ(statuses.latest("job-1")->worker_id, "seg-a");
 }
 
+TEST(JobStatuses, AQueuedReportArrivingAfterAClaimDoesNotUndoIt) {
+  JobStatuses statuses(deflash_bus_STAGE_ACQUISITION);
+  statuses.apply(deflash_bus_STAGE_ACQUISITION, "job-1", report(deflash_bus_JOB_STATE_RUNNING, "acq-a"));
+  // The job store's acknowledgement, from its history, after the claim.
+  statuses.apply(deflash_bus_STAGE_ACQUISITION, "job-1", report(deflash_bus_JOB_STATE_QUEUED, "job-store@h:1"));
+  EXPECT_EQ(statuses.latest("job-1")->state, deflash_bus_JOB_STATE_RUNNING);
+  EXPECT_EQ(statuses.latest("job-1")->worker_id, "acq-a");
+}
+
 TEST(JobStatuses, ProgressReplacesProgressAndAFinalReportReplacesAnother) {
   JobStatuses statuses(deflash_bus_STAGE_SEGMENTATION);
   statuses.apply(deflash_bus_STAGE_SEGMENTATION, "job-1", report(deflash_bus_JOB_STATE_QUEUED, "seg-a"));

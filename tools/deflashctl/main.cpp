@@ -40,6 +40,7 @@
 #include "deflash/service/log.hpp"
 #include "deflash/service/messages.hpp"
 #include "deflash/service/service_main.hpp"
+#include "store_ack.hpp"
 
 namespace fs = std::filesystem;
 using namespace deflash;
@@ -157,6 +158,7 @@ int submit(const BusSettings& settings, const std::string& part, const std::stri
   // Discovery is gradual (each instance's heartbeats arrive when its writer is matched): the count must
   // have held for a while, not just once.
   std::set<std::string> acquisition_instances;
+  bool store_seen = false;  // a job store on the bus: its acknowledgement is what counts
   const auto deadline = Clock::now() + timeout;
   const auto settle = std::chrono::milliseconds(500);
   auto satisfied_since = Clock::time_point::max();
@@ -166,6 +168,7 @@ int submit(const BusSettings& settings, const std::string& part, const std::stri
     for (std::size_t i = 0; i < beats.size(); ++i) {
       const auto beat = beats[i];
       const std::string id(dds::bounded_view(beat.data.worker_id));
+      if (is_job_store(id)) store_seen |= beat.info.instance_state == DDS_ALIVE_INSTANCE_STATE;
       // An instance that died or stops leaves the count (its last READY may still be in the history).
       const bool ready = beat.info.instance_state == DDS_ALIVE_INSTANCE_STATE && beat.info.valid_data &&
                          beat.data.stage == deflash_bus_STAGE_ACQUISITION &&
@@ -174,7 +177,8 @@ int submit(const BusSettings& settings, const std::string& part, const std::stri
       else if (beat.info.instance_state != DDS_ALIVE_INSTANCE_STATE || beat.data.stage == deflash_bus_STAGE_ACQUISITION)
         acquisition_instances.erase(id);
     }
-    const bool satisfied = !acquisition_instances.empty() && writer.matched_readers() >= acquisition_instances.size();
+    const bool satisfied = (store_seen && writer.matched_readers() >= 1) ||
+                           (!acquisition_instances.empty() && writer.matched_readers() >= acquisition_instances.size());
     if (!satisfied) satisfied_since = Clock::time_point::max();
     else if (satisfied_since == Clock::time_point::max()) satisfied_since = Clock::now();
     if (satisfied && Clock::now() - satisfied_since >= settle) break;
@@ -188,6 +192,7 @@ int submit(const BusSettings& settings, const std::string& part, const std::stri
       return 1;
     }
   }
+  StoreAcknowledgement store_ack(bus.participant);
   dds::Borrowed kept;
   deflash_bus_JobRequest request{};
   dds::copy_bounded(request.job_id, job_id, "--job");
@@ -200,6 +205,11 @@ int submit(const BusSettings& settings, const std::string& part, const std::stri
   writer.write(request);
   if (!writer.wait_for_acks(timeout)) {
     std::cerr << "deflashctl submit: the request was not acknowledged within " << timeout_s << " s\n";
+    return 1;
+  }
+  if (store_seen && !store_ack.wait(job_id, timeout)) {
+    std::cerr << "deflashctl submit: the job store did not confirm job " << job_id << " within " << timeout_s
+              << " s: it is not acknowledged (submit it again)\n";
     return 1;
   }
   std::cout << job_id << "\n";

@@ -78,7 +78,11 @@ void JobStatuses::apply(deflash_bus_Stage reported_stage, const std::string& job
     entry = StatusEntry{deflash_bus_JOB_STATE_DONE, 1, "finished (a later stage has it)", ""};
   }
   auto [it, is_new] = latest_.try_emplace(job_id, entry);
-  if (!is_new && !(is_final(it->second.state) && !is_final(entry.state))) it->second = std::move(entry);
+  // Nor does a QUEUED report replace a claim: reports of different writers arrive in any order (the job
+  // store's acknowledgement, kept for late joiners, may come after the claim of the instance running it).
+  const bool reopens = is_final(it->second.state) && !is_final(entry.state);
+  const bool unclaims = it->second.state == deflash_bus_JOB_STATE_RUNNING && entry.state == deflash_bus_JOB_STATE_QUEUED;
+  if (!is_new && !reopens && !unclaims) it->second = std::move(entry);
   if (latest_.size() > max_remembered_) {
     for (auto at = latest_.begin(); at != latest_.end() && latest_.size() > max_remembered_ / 2;)
       at = is_final(at->second.state) ? latest_.erase(at) : std::next(at);

@@ -1,0 +1,386 @@
+#include "store_bridge.hpp"
+
+#include <chrono>
+#include <functional>
+#include <map>
+#include <set>
+#include <thread>
+#include <vector>
+
+#include "deflash/dds/bus_types.hpp"
+#include "deflash/dds/catalog.hpp"
+#include "deflash/dds/fields.hpp"
+#include "deflash/dds/qos.hpp"
+#include "deflash/dds/reader.hpp"
+#include "deflash/dds/serialized.hpp"
+#include "deflash/dds/writer.hpp"
+#include "deflash/jobstore/resume.hpp"
+#include "deflash/service/membership.hpp"
+
+namespace deflash::jobstore {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// What one sample that arrived tells the store.
+struct Arrived {
+  std::string job_id;    // empty for reference models
+  std::string model_id;  // reference models, and a scan's model
+  Bytes cdr;
+  bool is_status = false;
+  StoredStatus status;
+};
+
+class ChannelBase {
+ public:
+  virtual ~ChannelBase() = default;
+  virtual const std::string& topic() const = 0;
+  // Takes what other writers wrote (this store's own writes come back too: they are skipped).
+  virtual void take(std::vector<Arrived>& out, service::Log& log) = 0;
+  // Puts a stored sample on the bus, unless this writer holds it already (`again`: write it anyway).
+  virtual void write(const Bytes& cdr, bool again = false) = 0;
+  // The job's samples leave this writer's history.
+  virtual void forget(const std::string& job_id) = 0;
+};
+
+// One topic: read as CDR (kept as it travelled), written back typed from the stored CDR.
+template <typename T>
+class Channel final : public ChannelBase {
+ public:
+  using Describe = std::function<void(const T&, Arrived&)>;
+  using KeyOf = std::function<std::string(const T&)>;        // the instance: "<job>" or "<job>\t<stage>"
+  using KeySample = std::function<T(const std::string&)>;    // a sample with only that instance's key
+
+  Channel(const dds::Participant& participant, const std::string& topic_name, Describe describe, KeyOf key_of,
+          KeySample key_sample)
+      : entry_(*require_topic(topic_name)),
+        any_(participant, entry_),
+        reader_(participant, any_, entry_.reader_qos),
+        topic_(participant),
+        writer_(participant, topic_, entry_.writer_qos),
+        describe_(std::move(describe)),
+        key_of_(std::move(key_of)),
+        key_sample_(std::move(key_sample)) {
+    if (dds_get_instance_handle(writer_.handle(), &own_) < 0) own_ = 0;
+  }
+
+  const std::string& topic() const override { return entry_.name; }
+
+  void take(std::vector<Arrived>& out, service::Log& log) override {
+    for (;;) {
+      samples_.clear();
+      if (reader_.take(samples_, 16) == 0) return;
+      for (const dds::SerializedSample& sample : samples_) {
+        if (own_ != 0 && sample.publication_handle == own_) continue;
+        try {
+          dds::Deserialized<T> decoded(sample.data(), sample.size());
+          Arrived arrived;
+          describe_(decoded.get(), arrived);
+          arrived.cdr = sample.bytes();
+          out.push_back(std::move(arrived));
+        } catch (const std::exception& e) {
+          log.warn("", topic() + ": a sample that cannot be decoded is not kept: " + e.what());
+        }
+      }
+    }
+  }
+
+  void write(const Bytes& cdr, bool again = false) override {
+    dds::Deserialized<T> decoded(cdr.data(), cdr.size());
+    write_typed(decoded.get(), again);
+  }
+
+  void write_typed(const T& sample, bool again = false) {
+    const std::string key = key_of_(sample);
+    if (!again && written_.count(key)) return;
+    writer_.write(sample);
+    written_.insert(key);
+  }
+
+  void forget(const std::string& job_id) override {
+    for (auto it = written_.begin(); it != written_.end();) {
+      if (*it == job_id || it->rfind(job_id + "\t", 0) == 0) {
+        try {
+          writer_.unregister_instance(key_sample_(*it));
+        } catch (const std::exception&) {
+          // Already gone from the history: nothing to release.
+        }
+        it = written_.erase(it);
+      } else {
+        ++it;
+      }
+    }
+  }
+
+ private:
+  static const dds::TopicEntry* require_topic(const std::string& name) {
+    const dds::TopicEntry* entry = dds::find_bus_topic(name);
+    require(entry != nullptr, "the bus contract has no topic " + name);
+    return entry;
+  }
+
+  const dds::TopicEntry& entry_;
+  dds::AnyTopic any_;
+  dds::SerializedReader reader_;
+  dds::Topic<T> topic_;
+  dds::Writer<T> writer_;
+  Describe describe_;
+  KeyOf key_of_;
+  KeySample key_sample_;
+  dds_instance_handle_t own_ = 0;
+  std::set<std::string> written_;
+  std::vector<dds::SerializedSample> samples_;
+};
+
+// The channels of the topics keyed by job id alone.
+template <typename T>
+std::unique_ptr<Channel<T>> job_channel(const dds::Participant& participant, const std::string& topic,
+                                        std::function<void(const T&, Arrived&)> more = {}) {
+  return std::make_unique<Channel<T>>(
+      participant, topic,
+      [more](const T& m, Arrived& a) {
+        a.job_id = dds::bounded_view(m.job_id);
+        if (more) more(m, a);
+      },
+      [](const T& m) { return std::string(dds::bounded_view(m.job_id)); },
+      [topic](const std::string& key) {
+        T sample{};
+        dds::copy_bounded(sample.job_id, key, topic + ".job_id");
+        return sample;
+      });
+}
+
+std::string status_key(const std::string& job_id, int stage) { return job_id + "\t" + std::to_string(stage); }
+
+class Bridge {
+ public:
+  Bridge(const dds::Participant& participant, JobStore& store, std::string worker_id, service::Log& log,
+         const BridgeOptions& options)
+      : store_(store), worker_id_(std::move(worker_id)), log_(log), options_(options),
+        requests_(job_channel<deflash_bus_JobRequest>(participant, "deflash_job_request")),
+        models_(std::make_unique<Channel<deflash_bus_ReferenceModel>>(
+            participant, "deflash_reference_model",
+            [](const deflash_bus_ReferenceModel& m, Arrived& a) { a.model_id = dds::bounded_view(m.model_id); },
+            [](const deflash_bus_ReferenceModel& m) { return std::string(dds::bounded_view(m.model_id)); },
+            [](const std::string& key) {
+              deflash_bus_ReferenceModel sample{};
+              dds::copy_bounded(sample.model_id, key, "ReferenceModel.model_id");
+              return sample;
+            })),
+        statuses_(std::make_unique<Channel<deflash_bus_JobStatus>>(
+            participant, "deflash_job_status",
+            [](const deflash_bus_JobStatus& s, Arrived& a) {
+              a.job_id = dds::bounded_view(s.job_id);
+              a.is_status = true;
+              a.status.stage = int(s.stage);
+              a.status.state = int(s.state);
+              a.status.worker_id = dds::bounded_view(s.worker_id);
+              a.status.updated_at_ns = s.updated_at_ns;
+            },
+            [](const deflash_bus_JobStatus& s) { return status_key(std::string(dds::bounded_view(s.job_id)), int(s.stage)); },
+            [](const std::string& key) {
+              deflash_bus_JobStatus sample{};
+              const auto tab = key.find('\t');
+              dds::copy_bounded(sample.job_id, key.substr(0, tab), "JobStatus.job_id");
+              sample.stage = deflash_bus_Stage(std::stoi(key.substr(tab + 1)));
+              return sample;
+            })),
+        heartbeat_topic_(participant),
+        heartbeats_(participant, heartbeat_topic_, dds::qos::worker_presence_reader()) {
+    results_.push_back(job_channel<deflash_bus_ScanSample>(participant, "deflash_scan",
+                                                             [](const deflash_bus_ScanSample& m, Arrived& a) {
+                                                               a.model_id = dds::bounded_view(m.job.model_id);
+                                                             }));
+    results_.push_back(job_channel<deflash_bus_AlignedScan>(participant, "deflash_aligned_scan"));
+    results_.push_back(job_channel<deflash_bus_FlashReport>(participant, "deflash_flash_report"));
+    results_.push_back(job_channel<deflash_bus_GrindingPath>(participant, "deflash_grinding_path"));
+    results_.push_back(job_channel<deflash_bus_RobotProgram>(participant, "deflash_robot_program"));
+    results_.push_back(job_channel<deflash_bus_ExecutionReport>(participant, "deflash_execution_report"));
+  }
+
+  void run(const std::atomic<bool>& stop, const std::function<void()>& on_ready) {
+    prune();
+    std::size_t unfinished = 0, finished = 0;
+    for (const StoredJob& job : store_.jobs()) (job.finished ? finished : unfinished) += 1;
+    log_.info("", "store " + store_.file().string() + ": " + std::to_string(unfinished) + " unfinished job(s) to resume, " +
+                      std::to_string(finished) + " finished kept");
+    put_back_everything("start");
+    if (on_ready) on_ready();
+    auto next_prune = Clock::now() + std::chrono::seconds(10);
+    while (!stop) {
+      const bool busy = take_all();
+      if (someone_left()) put_back_everything("a service instance left the bus");
+      if (Clock::now() >= next_prune) {
+        prune();
+        next_prune = Clock::now() + std::chrono::seconds(10);
+      }
+      if (!busy) std::this_thread::sleep_for(options_.poll);
+    }
+  }
+
+ private:
+  ChannelBase* result_channel(const std::string& topic) {
+    for (auto& channel : results_)
+      if (channel->topic() == topic) return channel.get();
+    return nullptr;
+  }
+
+  bool take_all() {
+    arrived_.clear();
+    requests_->take(arrived_, log_);
+    for (const Arrived& a : arrived_) accept_request(a);
+    const bool had_requests = !arrived_.empty();
+
+    arrived_.clear();
+    models_->take(arrived_, log_);
+    for (const Arrived& a : arrived_) store_.put_model(a.model_id, a.cdr);
+    bool busy = had_requests || !arrived_.empty();
+
+    for (auto& channel : results_) {
+      arrived_.clear();
+      channel->take(arrived_, log_);
+      busy |= !arrived_.empty();
+      for (const Arrived& a : arrived_) {
+        if (!store_.put_sample(a.job_id, channel->topic(), a.cdr)) continue;
+        if (!a.model_id.empty()) store_.set_model(a.job_id, a.model_id);
+      }
+    }
+
+    arrived_.clear();
+    statuses_->take(arrived_, log_);
+    busy |= !arrived_.empty();
+    for (Arrived& a : arrived_) {
+      const auto before = store_.job(a.job_id);
+      if (!before) continue;
+      a.status.cdr = std::move(a.cdr);
+      if (!store_.put_status(a.job_id, a.status, service::now_ns())) continue;
+      if (!before->finished && store_.job(a.job_id)->finished) on_finished(a.job_id);
+    }
+    return busy;
+  }
+
+  // A request is committed first, then acknowledged: the MES may leave as soon as it sees the report.
+  void accept_request(const Arrived& a) {
+    if (a.job_id.empty()) return;
+    const long long now = service::now_ns();
+    const bool is_new = store_.add_request(a.job_id, a.cdr, now);
+    const auto job = store_.job(a.job_id);
+    if (!job) return;
+    if (is_new) log_.info(a.job_id, "request persisted");
+    // A request sent again (the MES did not see the acknowledgement) is acknowledged again, unless a stage has
+    // reported on it meanwhile (then its statuses say more).
+    if (store_.statuses(a.job_id).empty()) acknowledge(*job, true);
+  }
+
+  void acknowledge(const StoredJob& job, bool again) {
+    deflash_bus_JobStatus status{};
+    dds::copy_bounded(status.job_id, job.job_id, "JobStatus.job_id");
+    status.stage = deflash_bus_STAGE_ACQUISITION;
+    status.state = deflash_bus_JOB_STATE_QUEUED;
+    status.progress = 0;
+    dds::borrow(status.message, kAcknowledged);
+    dds::copy_bounded(status.worker_id, worker_id_, "JobStatus.worker_id");
+    status.queued_at_ns = job.accepted_at_ns;
+    status.updated_at_ns = job.accepted_at_ns;
+    statuses_->write_typed(status, again);
+  }
+
+  // The job's scan-sized samples are no longer needed; its results and reports stay readable.
+  void on_finished(const std::string& job_id) {
+    log_.info(job_id, "finished; kept for the retention");
+    store_.remove_sample(job_id, "deflash_scan");
+    store_.remove_sample(job_id, "deflash_aligned_scan");
+    requests_->forget(job_id);
+    if (ChannelBase* scans = result_channel("deflash_scan")) scans->forget(job_id);
+    if (ChannelBase* aligned = result_channel("deflash_aligned_scan")) aligned->forget(job_id);
+  }
+
+  // Whether a service instance left (killed: its lease ran out; stopped: disposed): the data its writers
+  // held for late joiners is gone with it.
+  bool someone_left() {
+    bool left = false;
+    for (;;) {
+      auto samples = heartbeats_.take(256);
+      if (samples.size() == 0) break;
+      for (std::size_t i = 0; i < samples.size(); ++i) {
+        if (samples[i].info.instance_state != DDS_ALIVE_INSTANCE_STATE) left = true;
+      }
+    }
+    return left;
+  }
+
+  // Everything the kept jobs need on the bus, from this store's writers, what they do not hold yet.
+  void put_back_everything(const char* why) {
+    std::size_t resumed = 0;
+    for (const StoredJob& job : store_.jobs()) {
+      try {
+        resumed += put_back(job) ? 1 : 0;
+      } catch (const std::exception& e) {
+        log_.error(job.job_id, std::string("could not put the job back on the bus: ") + e.what());
+      }
+    }
+    if (resumed) log_.info("", std::string(why) + ": " + std::to_string(resumed) + " unfinished job(s) on the bus again");
+  }
+
+  // True for an unfinished job.
+  bool put_back(const StoredJob& job) {
+    const std::vector<StoredStatus> statuses = store_.statuses(job.job_id);
+    for (const StoredStatus& s : statuses)
+      if (is_final_state(s.state)) statuses_->write(s.cdr);
+    if (job.finished) {
+      for (const char* topic : {"deflash_flash_report", "deflash_grinding_path", "deflash_robot_program", "deflash_execution_report"})
+        if (const auto cdr = store_.sample(job.job_id, topic))
+          if (ChannelBase* channel = result_channel(topic)) channel->write(*cdr);
+      return false;
+    }
+    const ResumePlan plan = resume_plan(statuses);
+    // So that clients list the job whatever its stages' instances still hold: a stage's own reports are
+    // newer and win, and a QUEUED report never undoes a claim or a finished stage (JobStatuses).
+    acknowledge(job, false);
+    if (plan.request) {
+      requests_->write(job.request);
+      return true;
+    }
+    if (!job.model_id.empty())
+      if (const auto model = store_.model(job.model_id)) models_->write(*model);
+    if (const auto input = store_.sample(job.job_id, plan.input_topic)) {
+      if (ChannelBase* channel = result_channel(plan.input_topic)) channel->write(*input);
+    } else {
+      log_.warn(job.job_id, "its " + plan.input_topic + " (the input of stage " + std::to_string(plan.next_stage) +
+                                ") was never seen by the store: the job continues only if a live writer still has it");
+    }
+    return true;
+  }
+
+  void prune() {
+    for (const std::string& job_id : store_.prune(options_.retention, service::now_ns())) {
+      statuses_->forget(job_id);
+      requests_->forget(job_id);
+      for (auto& channel : results_) channel->forget(job_id);
+      log_.info(job_id, "removed from the store (retention)");
+    }
+  }
+
+  static constexpr const char* kAcknowledged = "accepted: persisted by the job store";
+
+  JobStore& store_;
+  std::string worker_id_;
+  service::Log& log_;
+  BridgeOptions options_;
+  std::unique_ptr<Channel<deflash_bus_JobRequest>> requests_;
+  std::unique_ptr<Channel<deflash_bus_ReferenceModel>> models_;
+  std::unique_ptr<Channel<deflash_bus_JobStatus>> statuses_;
+  std::vector<std::unique_ptr<ChannelBase>> results_;
+  dds::Topic<deflash_bus_WorkerHeartbeat> heartbeat_topic_;
+  dds::Reader<deflash_bus_WorkerHeartbeat> heartbeats_;
+  std::vector<Arrived> arrived_;
+};
+
+}  // namespace
+
+void run_bridge(const dds::Participant& participant, JobStore& store, const std::string& worker_id, service::Log& log,
+                const std::atomic<bool>& stop, const BridgeOptions& options, const std::function<void()>& on_ready) {
+  Bridge(participant, store, worker_id, log, options).run(stop, on_ready);
+}
+
+}  // namespace deflash::jobstore

@@ -1,0 +1,31 @@
+#include "store_ack.hpp"
+
+#include "deflash/dds/fields.hpp"
+#include "deflash/dds/qos.hpp"
+
+namespace deflash::service {
+
+bool is_job_store(const std::string& worker_id) { return worker_id.rfind("job-store@", 0) == 0; }
+
+StoreAcknowledgement::StoreAcknowledgement(const dds::Participant& participant)
+    : topic_(participant), reader_(participant, topic_, dds::qos::job_status()) {}
+
+bool StoreAcknowledgement::wait(const std::string& job_id, std::chrono::milliseconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (!reader_.wait_for_data(std::chrono::milliseconds(50))) continue;
+    for (;;) {
+      auto samples = reader_.take(256);
+      if (samples.size() == 0) break;
+      for (const auto& [status, info] : samples) {
+        (void)info;
+        // The store reports a job only once it has committed it.
+        if (dds::bounded_view(status.job_id) == job_id && is_job_store(std::string(dds::bounded_view(status.worker_id))))
+          return true;
+      }
+    }
+  }
+  return false;
+}
+
+}  // namespace deflash::service
