@@ -240,23 +240,52 @@ class Bridge {
       arrived_.clear();
       channel->take(arrived_, log_);
       busy |= !arrived_.empty();
-      for (const Arrived& a : arrived_) {
-        if (!store_.put_sample(a.job_id, channel->topic(), a.cdr)) continue;
-        if (!a.model_id.empty()) store_.set_model(a.job_id, a.model_id);
-      }
+      for (Arrived& a : arrived_) keep_sample(channel->topic(), a);
     }
 
     arrived_.clear();
     statuses_->take(arrived_, log_);
     busy |= !arrived_.empty();
-    for (Arrived& a : arrived_) {
-      const auto before = store_.job(a.job_id);
-      if (!before) continue;
-      a.status.cdr = std::move(a.cdr);
-      if (!store_.put_status(a.job_id, a.status, service::now_ns())) continue;
-      if (!before->finished && store_.job(a.job_id)->finished) on_finished(a.job_id);
-    }
+    for (Arrived& a : arrived_) keep_status(a);
     return busy;
+  }
+
+  void keep_sample(const std::string& topic, Arrived& a) {
+    if (!store_.has_job(a.job_id)) return hold_early(topic, a);
+    store_.put_sample(a.job_id, topic, a.cdr);
+    if (!a.model_id.empty()) store_.set_model(a.job_id, a.model_id);
+  }
+
+  void keep_status(Arrived& a) {
+    const auto before = store_.job(a.job_id);
+    if (!before) return hold_early("", a);
+    if (!a.cdr.empty()) a.status.cdr = std::move(a.cdr);
+    if (!store_.put_status(a.job_id, a.status, service::now_ns())) return;
+    if (!before->finished && store_.job(a.job_id)->finished) on_finished(a.job_id);
+  }
+
+  // A stage may report on a job, or publish its result, before the store has the request (its reader may
+  // match the MES writer after the stages' did, and get the request from the writer's history later): such
+  // samples wait here, for a minute, until the request arrives.
+  void hold_early(const std::string& topic, Arrived& a) {
+    const auto now = Clock::now();
+    for (auto it = early_.begin(); it != early_.end();)
+      it = now - it->second.since > std::chrono::minutes(1) ? early_.erase(it) : std::next(it);
+    if (early_.size() >= 256 && !early_.count(a.job_id)) return;
+    Early& early = early_[a.job_id];
+    if (early.arrived.empty()) early.since = now;
+    early.arrived.emplace_back(topic, std::move(a));
+  }
+
+  void take_early(const std::string& job_id) {
+    const auto found = early_.find(job_id);
+    if (found == early_.end()) return;
+    Early early = std::move(found->second);
+    early_.erase(found);
+    for (auto& [topic, a] : early.arrived) {
+      if (a.is_status) keep_status(a);
+      else keep_sample(topic, a);
+    }
   }
 
   // A request is committed first, then acknowledged: the MES may leave as soon as it sees the report.
@@ -266,7 +295,10 @@ class Bridge {
     const bool is_new = store_.add_request(a.job_id, a.cdr, now);
     const auto job = store_.job(a.job_id);
     if (!job) return;
-    if (is_new) log_.info(a.job_id, "request persisted");
+    if (is_new) {
+      log_.info(a.job_id, "request persisted");
+      take_early(a.job_id);
+    }
     // A request sent again (the MES did not see the acknowledgement) is acknowledged again, unless a stage has
     // reported on it meanwhile (then its statuses say more).
     if (store_.statuses(a.job_id).empty()) acknowledge(*job, true);
@@ -374,6 +406,11 @@ class Bridge {
   dds::Topic<deflash_bus_WorkerHeartbeat> heartbeat_topic_;
   dds::Reader<deflash_bus_WorkerHeartbeat> heartbeats_;
   std::vector<Arrived> arrived_;
+  struct Early {
+    Clock::time_point since;
+    std::vector<std::pair<std::string, Arrived>> arrived;  // (topic, sample); topic empty for reports
+  };
+  std::map<std::string, Early> early_;
 };
 
 }  // namespace
