@@ -51,11 +51,12 @@ class Channel final : public ChannelBase {
   using KeyOf = std::function<std::string(const T&)>;        // the instance: "<job>" or "<job>\t<stage>"
   using KeySample = std::function<T(const std::string&)>;    // a sample with only that instance's key
 
+  // reader_depth > 0: keep that many samples per instance until taken, not the preset's latest one only.
   Channel(const dds::Participant& participant, const std::string& topic_name, Describe describe, KeyOf key_of,
-          KeySample key_sample)
+          KeySample key_sample, std::int32_t reader_depth = 0)
       : entry_(*require_topic(topic_name)),
         any_(participant, entry_),
-        reader_(participant, any_, entry_.reader_qos),
+        reader_(participant, any_, reader_qos(entry_, reader_depth)),
         topic_(participant),
         writer_(participant, topic_, entry_.writer_qos),
         describe_(std::move(describe)),
@@ -113,6 +114,12 @@ class Channel final : public ChannelBase {
   }
 
  private:
+  static dds::Qos reader_qos(const dds::TopicEntry& entry, std::int32_t depth) {
+    dds::Qos qos = entry.reader_qos;
+    if (depth > 0) qos.keep_last(depth);
+    return qos;
+  }
+
   static const dds::TopicEntry* require_topic(const std::string& name) {
     const dds::TopicEntry* entry = dds::find_bus_topic(name);
     require(entry != nullptr, "the bus contract has no topic " + name);
@@ -184,7 +191,10 @@ class Bridge {
               dds::copy_bounded(sample.job_id, key.substr(0, tab), "JobStatus.job_id");
               sample.stage = deflash_bus_Stage(std::stoi(key.substr(tab + 1)));
               return sample;
-            })),
+            },
+            // Deeper than the preset's latest-per-(job, stage): this store's own acknowledgement, delivered
+            // locally, would otherwise replace a stage's DONE of the same (job, stage) not yet taken.
+            256)),
         heartbeat_topic_(participant),
         heartbeats_(participant, heartbeat_topic_, dds::qos::worker_presence_reader()) {
     results_.push_back(job_channel<deflash_bus_ScanSample>(participant, "deflash_scan",
