@@ -3,6 +3,7 @@
 #include <chrono>
 #include <functional>
 #include <map>
+#include <optional>
 #include <set>
 #include <thread>
 #include <vector>
@@ -220,6 +221,7 @@ class Bridge {
     while (!stop) {
       const bool busy = take_all();
       if (someone_left()) put_back_everything("a service instance left the bus");
+      else if (retry_at_ && Clock::now() >= *retry_at_) put_back_everything("retry");
       if (Clock::now() >= next_prune) {
         prune();
         next_prune = Clock::now() + std::chrono::seconds(10);
@@ -271,6 +273,9 @@ class Bridge {
     if (!before) return hold_early("", a);
     if (!a.cdr.empty()) a.status.cdr = std::move(a.cdr);
     if (!store_.put_status(a.job_id, a.status, service::now_ns())) return;
+    // Acquisition has it: the request this store may hold for late joiners is no longer needed.
+    if (a.status.stage == int(deflash_bus_STAGE_ACQUISITION) && a.status.state == deflash_bus_JOB_STATE_DONE)
+      requests_->forget(a.job_id);
     if (!before->finished && store_.job(a.job_id)->finished) on_finished(a.job_id);
   }
 
@@ -354,11 +359,14 @@ class Bridge {
   // Everything the kept jobs need on the bus, from this store's writers, what they do not hold yet.
   void put_back_everything(const char* why) {
     std::size_t resumed = 0;
+    retry_at_.reset();
     for (const StoredJob& job : store_.jobs()) {
       try {
         resumed += put_back(job) ? 1 : 0;
       } catch (const std::exception& e) {
-        log_.error(job.job_id, std::string("could not put the job back on the bus: ") + e.what());
+        // E.g. a write that timed out behind a reader that died: tried again shortly.
+        log_.error(job.job_id, std::string("could not put the job back on the bus (tried again in 2 s): ") + e.what());
+        retry_at_ = Clock::now() + std::chrono::seconds(2);
       }
     }
     if (resumed) log_.info("", std::string(why) + ": " + std::to_string(resumed) + " unfinished job(s) on the bus again");
@@ -367,8 +375,12 @@ class Bridge {
   // True for an unfinished job.
   bool put_back(const StoredJob& job) {
     const std::vector<StoredStatus> statuses = store_.statuses(job.job_id);
-    for (const StoredStatus& s : statuses)
-      if (is_final_state(s.state)) statuses_->write(s.cdr);
+    for (const StoredStatus& s : statuses) {
+      if (!is_final_state(s.state)) continue;
+      // Written again when this writer holds the job's acknowledgement (QUEUED) under the same key.
+      const std::string key = status_key(job.job_id, s.stage);
+      statuses_->write(s.cdr, finals_written_.insert(key).second);
+    }
     if (job.finished) {
       for (const char* topic : {"deflash_flash_report", "deflash_grinding_path", "deflash_robot_program", "deflash_execution_report"})
         if (const auto cdr = store_.sample(job.job_id, topic))
@@ -397,6 +409,7 @@ class Bridge {
   void prune() {
     for (const std::string& job_id : store_.prune(options_.retention, service::now_ns())) {
       statuses_->forget(job_id);
+      for (int stage = 0; stage < kStageCount; ++stage) finals_written_.erase(status_key(job_id, stage));
       requests_->forget(job_id);
       for (auto& channel : results_) channel->forget(job_id);
       log_.info(job_id, "removed from the store (retention)");
@@ -421,6 +434,8 @@ class Bridge {
     std::vector<std::pair<std::string, Arrived>> arrived;  // (topic, sample); topic empty for reports
   };
   std::map<std::string, Early> early_;
+  std::set<std::string> finals_written_;         // status keys this store has written a final report under
+  std::optional<Clock::time_point> retry_at_;    // a put-back failed: when to try again
 };
 
 }  // namespace
