@@ -283,6 +283,7 @@ TEST(DurableCell, EveryAcknowledgedJobCompletesOnceThroughKilledServicesAndAKill
       },
       seconds(300));
   mark("every acknowledged job ended");
+  // DEFLASH_DURABLE_LOGS=FILE keeps every process's log of a passing run too (to see the timings).
   if (const char* keep = std::getenv("DEFLASH_DURABLE_LOGS")) std::ofstream(keep) << cell.logs();
   std::string missing;
   for (const std::string& job : acknowledged)
