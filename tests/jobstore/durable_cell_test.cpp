@@ -63,6 +63,14 @@ const SmallCasting& small_casting() {
   return casting;
 }
 
+// Running, not a zombie: deploy/cell's processes outlive their parent, and this machine's init may not reap them.
+bool running(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
+  std::string stat((std::istreambuf_iterator<char>(in)), {});
+  const auto paren = stat.rfind(") ");
+  return paren != std::string::npos && stat.compare(paren + 2, 1, "Z") != 0;
+}
+
 int pick_domain(int salt) { return 100 + int((static_cast<unsigned long>(getpid()) * 8UL + 3UL + unsigned(salt)) % 128UL); }
 
 // Every status report on a domain, as they arrive.
@@ -391,7 +399,7 @@ TEST(DurableCell, AHotFolderJobSurvivesAKilledAcquisitionAndACellRestart) {
   ASSERT_EQ(deployed.up(&output), 0) << output;
   Monitor monitor(deployed.domain(), deployed.bus_config());
 
-  const std::string job = "HOT-1";
+  const std::string job = "HOT-" + std::to_string(getpid());
   ASSERT_EQ(deployed.deflashctl({"submit", "--part", "P-81", "--job", job}, &output), 0) << output;
   ASSERT_TRUE(monitor.wait_for(
       [&](const std::vector<StatusEvent>& events) {
@@ -403,7 +411,10 @@ TEST(DurableCell, AHotFolderJobSurvivesAKilledAcquisitionAndACellRestart) {
       << deployed.logs();
   // scan-acquisition dies while it waits for the scan; the cell is restarted.
   ASSERT_EQ(::kill(deployed.pid_of("scan-acquisition-1"), SIGKILL), 0);
+  const pid_t store = deployed.pid_of("job-store-1");
+  ASSERT_GT(store, 0);
   ASSERT_EQ(deployed.down(&output), 0) << output;
+  EXPECT_FALSE(running(store)) << "deploy/cell down left the job store running";
   ASSERT_EQ(deployed.up(&output), 0) << output;
 
   // The job is known before its scan arrives...
