@@ -11,7 +11,7 @@
       multicast on the production NIC only (alternative below; needs IGMP snooping on the switches);
     - net.core.rmem_max / wmem_max of at least 4 MiB on every host (sysctl), or the socket buffers below
       are silently smaller and large clouds slower;
-    - for DDS Security: certificates, keys and signed documents (section at the end).
+    - DDS Security (on, section at the end): the site of `deploy/security init`, in /etc/deflash/dds-security.
 
   The large-sample tuning is that of loopback.xml (see the comments there for the why); what differs on a
   real network is noted where it matters.
@@ -89,46 +89,37 @@
     </Internal>
 
     <!--
-      DDS Security (OMG DDS-Security 1.1), with the plugins of Debian's build (package libddsc0debian,
-      /usr/lib/x86_64-linux-gnu/libddsc0debian/libdds_security_{auth,ac,crypto}.so; the default library
-      names also resolve there, the explicit paths below just make it obvious). All participants of the
-      domain must use it, or they will not talk to each other.
-
-      A site provides, per cell (all PEM, file: URIs; keep keys readable by the service user only):
-        identity_ca.pem        the Identity CA certificate that signed every identity certificate
-        <host>_identity.pem    this host's identity certificate (subject = the participant's identity)
-        <host>_identity_key.pem  its private key (unencrypted, or encrypted and <Password> set)
-        permissions_ca.pem     the Permissions CA certificate (may be the same CA)
-        governance.p7s         the governance document (S/MIME, signed by the Permissions CA): which
-                               domains/topics require authentication, encryption of data and discovery
-                               (for deflash: protect everything, data_protection_kind ENCRYPT on
-                               deflash_* topics, rtps_protection_kind SIGN or ENCRYPT)
-        <host>_permissions.p7s the permissions document of this host's identity (S/MIME, signed by the
-                               Permissions CA): which deflash_* topics it may publish and subscribe, in
-                               which domain, valid from/until - e.g. only the MES gateway may publish
-                               deflash_job_request, only the robot gateway reads robot paths
-      ${DEFLASH_HOST} below is expanded by Cyclone from the environment, so one file serves all hosts.
-
+      DDS Security (OMG DDS-Security 1.1, docs/security.md), ON: discovery, liveliness and every topic's data
+      encrypted, per-role permissions. The site is made by `deploy/security init` (site DIR) and copied,
+      without its private/ folder, to /etc/deflash/dds-security on every host; each process joins as one of
+      its identities (identities/<name>/: a service's own name, deflashctl for the MES client, recorder).
+      deflash's own processes take the site from DEFLASH_SECURITY (set it in /etc/deflash/deflash.env:
+      DEFLASH_SECURITY=/etc/deflash/dds-security), check its files at startup (an expired or revoked
+      certificate is refused naming the file and the date) and set the same files as participant QoS,
+      which overrides this section. This section serves tools that only read the XML (ddsperf, a site's
+      own programs): they join as ${DEFLASH_IDENTITY}. All participants of the domain must use security,
+      or they do not see each other: a process without an identity discovers nothing.
+      The plugins are Debian's (package libddsc0debian, /usr/lib/x86_64-linux-gnu/libddsc0debian/), found
+      by their short names. The documents cover domain ids 0..230.
+    -->
     <Security>
       <Authentication>
-        <Library path="/usr/lib/x86_64-linux-gnu/libddsc0debian/libdds_security_auth.so"
-                 initFunction="init_authentication" finalizeFunction="finalize_authentication"/>
+        <Library path="dds_security_auth" initFunction="init_authentication" finalizeFunction="finalize_authentication"/>
         <IdentityCA>file:/etc/deflash/dds-security/identity_ca.pem</IdentityCA>
-        <IdentityCertificate>file:/etc/deflash/dds-security/${DEFLASH_HOST}_identity.pem</IdentityCertificate>
-        <PrivateKey>file:/etc/deflash/dds-security/${DEFLASH_HOST}_identity_key.pem</PrivateKey>
+        <IdentityCertificate>file:/etc/deflash/dds-security/identities/${DEFLASH_IDENTITY}/cert.pem</IdentityCertificate>
+        <PrivateKey>file:/etc/deflash/dds-security/identities/${DEFLASH_IDENTITY}/key.pem</PrivateKey>
+        <!-- Revoked identities (deploy/security revoke); read when a participant is created. -->
+        <CRL>file:/etc/deflash/dds-security/crl.pem</CRL>
       </Authentication>
       <AccessControl>
-        <Library path="/usr/lib/x86_64-linux-gnu/libddsc0debian/libdds_security_ac.so"
-                 initFunction="init_access_control" finalizeFunction="finalize_access_control"/>
+        <Library path="dds_security_ac" initFunction="init_access_control" finalizeFunction="finalize_access_control"/>
         <PermissionsCA>file:/etc/deflash/dds-security/permissions_ca.pem</PermissionsCA>
         <Governance>file:/etc/deflash/dds-security/governance.p7s</Governance>
-        <Permissions>file:/etc/deflash/dds-security/${DEFLASH_HOST}_permissions.p7s</Permissions>
+        <Permissions>file:/etc/deflash/dds-security/identities/${DEFLASH_IDENTITY}/permissions.p7s</Permissions>
       </AccessControl>
       <Cryptographic>
-        <Library path="/usr/lib/x86_64-linux-gnu/libddsc0debian/libdds_security_crypto.so"
-                 initFunction="init_crypto" finalizeFunction="finalize_crypto"/>
+        <Library path="dds_security_crypto" initFunction="init_crypto" finalizeFunction="finalize_crypto"/>
       </Cryptographic>
     </Security>
-    -->
   </Domain>
 </CycloneDDS>

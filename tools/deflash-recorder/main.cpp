@@ -169,7 +169,7 @@ int record(const service::BusSettings& bus_settings, const RecordSettings& setti
     require(dds::find_bus_topic(name) != nullptr, "--topic " + name + ": not a deflash topic");
   }
 
-  service::BusConnection bus(bus_settings);
+  service::BusConnection bus(bus_settings, "recorder");  // on a secure cell: may read everything, publish nothing
   std::vector<std::unique_ptr<dds::AnyTopic>> topics;
   std::vector<std::unique_ptr<dds::SerializedReader>> readers;
   std::vector<audit::ChannelSpec> channels;

@@ -53,7 +53,9 @@ constexpr deflash_bus_Stage kStages[] = {deflash_bus_STAGE_ACQUISITION, deflash_
                                          deflash_bus_STAGE_ROBOT_GATEWAY};
 
 BusSettings find_bus(const std::string& flag_config, int flag_domain) {
-  return service::find_bus(flag_config, flag_domain, DEFLASH_CHECKOUT_DIR);
+  BusSettings settings = service::find_bus(flag_config, flag_domain, DEFLASH_CHECKOUT_DIR);
+  if (settings.identity.empty()) settings.identity = "deflashctl";  // on a secure cell: the MES client's identity
+  return settings;
 }
 
 using Bus = BusConnection;

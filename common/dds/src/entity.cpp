@@ -28,6 +28,9 @@ std::string hint_for(dds_return_t rc) {
              "(a reader that stopped taking, or a slow link)";
     case DDS_RETCODE_OUT_OF_RESOURCES:
       return "a resource limit of the QoS (or of memory) was reached";
+    case DDS_RETCODE_NOT_ALLOWED_BY_SECURITY:
+      return "this participant's DDS Security permissions do not allow it (its identity's permissions.xml, "
+             "made by deploy/security: docs/security.md)";
     case DDS_RETCODE_INCONSISTENT_POLICY:
       return "the QoS policies contradict each other (e.g. a keep-last depth above max_samples_per_instance)";
     default:

@@ -5,6 +5,7 @@
 #include <map>
 
 #include "deflash/core/error.hpp"
+#include "deflash/dds/security.hpp"
 
 namespace deflash::service {
 namespace fs = std::filesystem;
@@ -59,12 +60,36 @@ BusSettings find_bus(const std::string& flag_config, int flag_domain, const fs::
     bus.config = values.at("CYCLONEDDS_URI");
     if (bus.domain < 0 && values.count("DEFLASH_DOMAIN")) bus.domain = std::stoi(values.at("DEFLASH_DOMAIN"));
     bus.source = bus_file.string();
+    if (values.count("DEFLASH_SECURITY")) bus.security = values.at("DEFLASH_SECURITY");
   }
+  if (const char* security = std::getenv("DEFLASH_SECURITY"); bus.security.empty() && security) bus.security = security;
+  if (const char* identity = std::getenv("DEFLASH_IDENTITY"); identity) bus.identity = identity;
   if (bus.domain < 0) {
     const char* domain = std::getenv("DEFLASH_DOMAIN");
     bus.domain = domain && *domain ? std::stoi(domain) : 0;
   }
   return bus;
 }
+
+dds::Qos checked_security_qos(const std::string& site, const std::string& identity) {
+  const dds::SecurityFiles files = dds::site_identity(site, identity);
+  dds::check_security_files(files);
+  return dds::security_qos(files);
+}
+
+namespace {
+dds::Participant join(const dds::Domain& domain, const BusSettings& settings, const std::string& default_identity) {
+  if (settings.security.empty()) return dds::Participant(domain.id());
+  const std::string identity = settings.identity.empty() ? default_identity : settings.identity;
+  require(!identity.empty(), "the bus (" + settings.source + ") is secured with DDS Security (" + settings.security +
+                                 ") and this tool has no identity of its own: set DEFLASH_IDENTITY to one of the "
+                                 "site's identities allowed to do what it does (docs/security.md)");
+  const dds::Qos qos = checked_security_qos(settings.security, identity);
+  return dds::Participant(domain.id(), &qos);
+}
+}  // namespace
+
+BusConnection::BusConnection(const BusSettings& settings, const std::string& default_identity)
+    : domain(settings.domain, settings.config), participant(join(domain, settings, default_identity)) {}
 
 }  // namespace deflash::service

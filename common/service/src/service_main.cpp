@@ -10,6 +10,7 @@
 
 #include "deflash/core/error.hpp"
 #include "deflash/io/file.hpp"
+#include "deflash/service/bus_settings.hpp"
 #include "deflash/service/status_board.hpp"
 
 namespace deflash::service {
@@ -105,7 +106,7 @@ pipeline::PipelineOptions read_pipeline_options(pipeline::YamlSection& config) {
 
 int service_main(int argc, char** argv, const ServiceDefinition& definition) {
   CLI::App app{definition.description, "deflash-" + definition.name};
-  std::string config_file, bus_config, name, ready_file;
+  std::string config_file, bus_config, name, ready_file, security, identity;
   int domain = -1;
   app.add_option("--config", config_file, "YAML configuration file (deploy/config/" + definition.name + ".example.yaml)")
       ->check(CLI::ExistingFile);
@@ -114,6 +115,11 @@ int service_main(int argc, char** argv, const ServiceDefinition& definition) {
                  "Cyclone DDS configuration URI, e.g. file:///etc/deflash/cyclonedds.xml (default: $CYCLONEDDS_URI)");
   app.add_option("--name", name, "instance name; the bus id is <name>:<pid> (default name: <stage>@<host>)");
   app.add_option("--ready-file", ready_file, "file written once the service takes jobs, removed when it exits");
+  app.add_option("--security", security,
+                 "DDS Security site directory made by deploy/security init (default: $DEFLASH_SECURITY; none: "
+                 "no security)");
+  app.add_option("--identity", identity,
+                 "the site identity to join as (default: $DEFLASH_IDENTITY, else " + definition.name + ")");
   if (definition.add_flags) definition.add_flags(app);
   try {
     app.parse(argc, argv);
@@ -154,8 +160,17 @@ int service_main(int argc, char** argv, const ServiceDefinition& definition) {
     } else {
       bus_domain = std::make_unique<dds::Domain>(domain < 0 ? 0 : domain, bus_config);
     }
+    if (const char* env = std::getenv("DEFLASH_SECURITY"); security.empty() && env) security = env;
+    if (const char* env = std::getenv("DEFLASH_IDENTITY"); identity.empty() && env && *env) identity = env;
+    if (identity.empty()) identity = definition.name;
+    std::unique_ptr<dds::Qos> participant_qos;
+    if (!security.empty()) {
+      // Checked here, because Cyclone refuses an expired or tampered file without saying which or why.
+      participant_qos = std::make_unique<dds::Qos>(checked_security_qos(security, identity));
+    }
     participant = std::make_unique<dds::Participant>(
-        bus_domain ? bus_domain->id() : (domain < 0 ? DDS_DOMAIN_DEFAULT : dds_domainid_t(domain)));
+        bus_domain ? bus_domain->id() : (domain < 0 ? DDS_DOMAIN_DEFAULT : dds_domainid_t(domain)),
+        participant_qos.get());
     context = std::make_unique<ServiceContext>(ServiceContext{*participant, log, g_stop, name, service_options, *config});
     handler = definition.make_handler(*context);
     // One file may serve every service: the sections of the others are theirs to check.
@@ -174,7 +189,8 @@ int service_main(int argc, char** argv, const ServiceDefinition& definition) {
     loop.on_ready = [&] {
       if (!ready_file.empty()) io::write_file_atomically(ready_file, std::to_string(getpid()) + "\n");
     };
-    log.info("", "joined domain " + std::to_string(participant->domain_id()) + " as " + name);
+    log.info("", "joined domain " + std::to_string(participant->domain_id()) + " as " + name +
+                     (security.empty() ? std::string() : " (DDS Security: identity " + identity + " of " + security + ")"));
     run_stage_loop(*handler, *membership, *statuses, log, g_stop, loop);
   } catch (const std::exception& e) {
     log.error("", std::string("stopped: ") + e.what());
