@@ -268,6 +268,16 @@ TEST(SecureCell, OnlyTheMesRunsJobsStrangersSeeNothingAndTheSecureRecordingVerif
   dds::Topic<deflash_bus_JobStatus> status_topic(stranger);
   dds::Reader<deflash_bus_JobStatus> statuses(stranger, status_topic, dds::qos::job_status());
 
+  // The last lines of every log of the cell, for failure messages.
+  const auto cell_logs = [&state] {
+    std::string text;
+    std::error_code ignored;
+    for (const auto& entry : fs::directory_iterator(state / "logs", ignored)) {
+      const std::string log = read_text(entry.path());
+      text += "--- " + entry.path().filename().string() + "\n" + log.substr(log.size() > 3000 ? log.size() - 3000 : 0);
+    }
+    return text;
+  };
   const std::string deflashctl = DEFLASH_TEST_DEFLASHCTL;
   const std::string cell_env = "DEFLASH_CELL_DIR=" + state.string();
   ASSERT_EQ(run({"/usr/bin/env", "-u", "CYCLONEDDS_URI", cell_env, deflashctl, "submit", "--part", "P-81", "--scan",
@@ -280,7 +290,7 @@ TEST(SecureCell, OnlyTheMesRunsJobsStrangersSeeNothingAndTheSecureRecordingVerif
                  "120"},
                 scratch.path() / "watch.log", &output, 150s),
             0)
-      << output;
+      << output << cell_logs();
 
   // Another identity of the site (a stage's) cannot submit; the client says why.
   EXPECT_NE(run({"/usr/bin/env", "-u", "CYCLONEDDS_URI", cell_env, "DEFLASH_IDENTITY=segmentation", deflashctl,

@@ -30,7 +30,7 @@ cp "$work/data/casting/reference.ply" "$work/data/models/CASTING-7.ply"
 printf 'service:\n  heartbeat_period_ms: 200\n  lease_ms: 1500\n  settle_ms: 600\n' >"$work/service.yaml"
 
 start() { # start HOST SERVICE INDEX
-  local h=$1 svc=$2 i=$3 inst="$2-$3"
+  local h=$1 svc=$2 inst="$2-$3"
   local -a args=(--domain 7 --config "$work/service.yaml" --name "$inst@host-$h" --ready-file "$work/ready/$inst")
   case $svc in
     scan-acquisition) args+=(--data-root "$work/data" --model-library "$work/data/models") ;;
@@ -67,12 +67,12 @@ for ((j = 1; j <= jobs; j++)); do
 done
 echo "lan-cell: submitted ${#ids[@]} jobs in $(echo "$(date +%s.%N) - $t0" | bc) s"
 wait "$killer"
-done=0
+finished=0
 for id in "${ids[@]}"; do
-  if ctl watch "$id" --quiet --timeout 180; then done=$((done + 1)); r=done; else r="NOT done (exit $?)"; fi
+  if ctl watch "$id" --quiet --timeout 180; then finished=$((finished + 1)); r="done"; else r="NOT done (exit $?)"; fi
   echo "lan-cell: $id $r"
 done
-echo "lan-cell: $done of ${#ids[@]} jobs done in $(echo "$(date +%s.%N) - $t0" | bc) s"
+echo "lan-cell: $finished of ${#ids[@]} jobs done in $(echo "$(date +%s.%N) - $t0" | bc) s"
 # Exactly once: each job's "done" at robot-gateway (the last stage) in the logs of all its instances.
 for id in "${ids[@]}"; do
   n=$(cat "$work"/logs/robot-gateway-*.log | grep -c "job=$id done" || true)
