@@ -18,6 +18,7 @@
 #include "deflash/core/error.hpp"
 #include "deflash/io/file.hpp"
 #include "deflash/jobstore/job_store.hpp"
+#include "deflash/service/bus_settings.hpp"
 #include "deflash/service/log.hpp"
 #include "deflash/service/membership.hpp"
 #include "deflash/service/service_main.hpp"
@@ -28,7 +29,7 @@ using namespace deflash;
 int main(int argc, char** argv) {
   CLI::App app{"deflash job-store: persists every job request before it is acknowledged and resumes unfinished jobs after restarts",
                "deflash-job-store"};
-  std::string store_file, bus_config, name, ready_file;
+  std::string store_file, bus_config, name, ready_file, security, identity;
   int domain = -1;
   std::size_t retention_jobs = 64;
   double retention_days = 7;
@@ -39,6 +40,9 @@ int main(int argc, char** argv) {
   app.add_option("--bus-config", bus_config, "Cyclone DDS configuration URI (default: $CYCLONEDDS_URI)");
   app.add_option("--name", name, "instance name; the bus id is <name>:<pid> (default job-store@<host>)");
   app.add_option("--ready-file", ready_file, "file written once the store has put its jobs back on the bus, removed when it exits");
+  app.add_option("--security", security,
+                 "DDS Security site directory made by deploy/security init (default: $DEFLASH_SECURITY; none: no security)");
+  app.add_option("--identity", identity, "identity of the site to join as (default: $DEFLASH_IDENTITY, else job-store)");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -60,8 +64,15 @@ int main(int argc, char** argv) {
     } else {
       bus_domain = std::make_unique<dds::Domain>(domain < 0 ? 0 : domain, bus_config);
     }
+    if (const char* env = std::getenv("DEFLASH_SECURITY"); security.empty() && env) security = env;
+    if (const char* env = std::getenv("DEFLASH_IDENTITY"); identity.empty() && env && *env) identity = env;
+    if (identity.empty()) identity = "job-store";
+    std::unique_ptr<dds::Qos> participant_qos;
+    // Checked here, because Cyclone refuses an expired or tampered file without saying which or why.
+    if (!security.empty()) participant_qos = std::make_unique<dds::Qos>(service::checked_security_qos(security, identity));
     participant = std::make_unique<dds::Participant>(
-        bus_domain ? bus_domain->id() : (domain < 0 ? DDS_DOMAIN_DEFAULT : dds_domainid_t(domain)));
+        bus_domain ? bus_domain->id() : (domain < 0 ? DDS_DOMAIN_DEFAULT : dds_domainid_t(domain)),
+        participant_qos.get());
   } catch (const std::exception& e) {
     std::cerr << "deflash-job-store: " << e.what() << "\n";
     return 2;
