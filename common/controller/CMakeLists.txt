@@ -1,0 +1,8 @@
+# Robot controllers over their own network interfaces (no DDS): one Controller interface, one driver per
+# brand (Universal Robots: secondary client port, RTDE, dashboard server), the supervised run of a program
+# (arming, release, mode checks, faults, the measured path against the plan) and the controller emulators
+# the tests and the demo run against (tools/deflash-robot-emulator).
+deflash_library(controller
+  SOURCES src/socket.cpp src/urscript.cpp src/ur_wire.cpp src/ur_driver.cpp src/ur_emulator.cpp src/execution.cpp
+  PUBLIC_DEPENDS deflash::core Eigen3::Eigen
+  PRIVATE_DEPENDS deflash::kinematics nlohmann_json::nlohmann_json Threads::Threads)

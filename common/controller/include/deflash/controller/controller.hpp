@@ -1,0 +1,70 @@
+#pragma once
+// One interface for the robot controllers the gateway runs programs on, one driver per brand behind it.
+// A driver speaks the controller's own documented network interfaces; it knows nothing of DDS or jobs.
+//
+// Life of a run: connect() -> status() (the caller checks the mode) -> upload() -> start() -> poll() until
+// the program is no longer running or a fault is reported -> stop() when the caller ends it early.
+// Every call throws Error with the controller's words when the controller refuses or does not answer.
+//
+// Units and frames: TCP positions in mm and orientations as rotation vectors (rad) in the robot base frame,
+// forces in N in the base frame, times in s of the controller's clock.
+#include <array>
+#include <chrono>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace deflash::controller {
+
+struct TcpSample {
+  double time_s = 0;                                   // controller clock
+  Eigen::Vector3d position_mm = Eigen::Vector3d::Zero();
+  Eigen::Vector3d rotation_vector = Eigen::Vector3d::Zero();
+  Eigen::Vector3d force_n = Eigen::Vector3d::Zero();   // TCP force, base frame
+  std::array<double, 6> joints_rad{};
+};
+
+struct ControllerStatus {
+  std::string controller_version;   // e.g. "URControl 5.11.0.0"
+  std::string robot_mode;           // the controller's name for it, e.g. "RUNNING"
+  std::string safety_mode;          // e.g. "NORMAL", "PROTECTIVE_STOP"
+  bool powered = false;             // arm powered and brakes released
+  bool safety_ok = false;           // no safety stop active
+  bool remote = false;              // the controller accepts programs over the network (remote / auto mode)
+  std::string operational_mode;     // "AUTOMATIC", "MANUAL", "" when the controller has none
+};
+
+struct Poll {
+  std::vector<TcpSample> samples;   // new since the last poll, in order
+  bool running = false;             // the program is executing
+  std::string fault;                // set when the controller stopped it: protective stop, runtime error, ...
+  bool connection_lost = false;     // the controller's data link broke (fault says which)
+};
+
+class Controller {
+ public:
+  virtual ~Controller() = default;
+  virtual std::string describe() const = 0;          // brand and address, for messages
+  virtual void connect() = 0;
+  virtual ControllerStatus status() = 0;
+  virtual void upload(const std::string& name, const std::string& program) = 0;
+  virtual void start() = 0;
+  virtual void stop() = 0;
+  virtual Poll poll(std::chrono::milliseconds timeout) = 0;
+};
+
+// Universal Robots: URScript over the secondary client interface, the state over RTDE, play/stop/status
+// over the dashboard server (docs/robots.md).
+struct UrEndpoint {
+  std::string host = "127.0.0.1";
+  int dashboard_port = 29999;
+  int secondary_port = 30002;
+  int rtde_port = 30004;
+  double rtde_frequency_hz = 125;   // e-Series up to 500, CB3 125
+  std::chrono::milliseconds timeout{2000};  // for each acknowledgement
+};
+std::unique_ptr<Controller> make_ur_controller(const UrEndpoint& endpoint);
+
+}  // namespace deflash::controller

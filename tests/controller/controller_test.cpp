@@ -1,0 +1,245 @@
+// The UR driver and the supervised run against the emulated controller: the wire formats, a job to its end
+// with the measured path against the plan, each injected fault, abort, and the gates (arming, release,
+// remote control).
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <thread>
+
+#include <Eigen/Geometry>
+
+#include "deflash/controller/execution.hpp"
+#include "deflash/controller/ur_emulator.hpp"
+#include "deflash/controller/ur_wire.hpp"
+#include "deflash/controller/urscript.hpp"
+#include "deflash/core/error.hpp"
+#include "deflash/process/programs.hpp"
+
+using namespace deflash;
+using namespace deflash::controller;
+using namespace std::chrono_literals;
+
+namespace {
+
+constexpr double kForceN = 20;
+
+robot::Pose pose(double x, double y, double z) {
+  robot::Pose p;
+  p.position_mm = {x, y, z};
+  p.orientation = Eigen::Quaterniond(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()));  // tool z down
+  return p;
+}
+
+// One pass as the process plan makes it: approach from 30 mm above, a 40 mm contact at 10 mm/s and 20 N,
+// retract; written by the project's URScript writer.
+std::string generated_script() {
+  using process::Move;
+  using process::MoveKind;
+  std::vector<Move> moves(3);
+  moves[0].kind = MoveKind::approach;
+  moves[0].poses = {pose(400, 0, 230), pose(400, 0, 200)};
+  moves[0].speed_mm_s = 20;
+  moves[1].kind = MoveKind::contact;
+  for (int i = 0; i <= 4; ++i) moves[1].poses.push_back(pose(400 + 10.0 * i, 0, 200));
+  moves[1].speed_mm_s = 10;
+  moves[1].force_n = kForceN;
+  moves[2].kind = MoveKind::retract;
+  moves[2].poses = {pose(440, 0, 200), pose(440, 0, 230)};
+  moves[2].speed_mm_s = 20;
+  process::ProgramInfo info;
+  info.job_id = "job-1";
+  info.robot_model = "ur5e";
+  return process::write_program(process::ProgramFormat::urscript, moves, info).at(0).text;
+}
+
+struct Cell {
+  UrEmulator emulator;
+  std::unique_ptr<Controller> driver;
+  explicit Cell(UrEmulatorOptions options = {}, std::chrono::milliseconds timeout = 2000ms)
+      : emulator([&] {
+          if (options.time_scale == 1) options.time_scale = 20;
+          return options;
+        }()) {
+    UrEndpoint e;
+    e.dashboard_port = emulator.dashboard_port();
+    e.secondary_port = emulator.secondary_port();
+    e.rtde_port = emulator.rtde_port();
+    e.timeout = timeout;
+    driver = make_ur_controller(e);
+  }
+  ExecutionResult run(ExecutionGate gate = {true, true}, ExecutionCallbacks callbacks = {}) {
+    const std::string script = generated_script();
+    return execute_program(*driver, "deflash_program", script, planned_path(read_urscript(script), "ur5e"), gate, callbacks);
+  }
+};
+
+}  // namespace
+
+TEST(UrWire, DataPackageAndRobotMessagesRoundTrip) {
+  ur::RtdeState s;
+  s.timestamp_s = 12.5;
+  s.actual_tcp_pose = {0.4, -0.1, 0.3, 3.14, 0, 0.1};
+  s.actual_tcp_force = {1, 2, -20, 0, 0, 0};
+  s.robot_mode = ur::ROBOT_MODE_RUNNING;
+  s.safety_mode = ur::SAFETY_MODE_PROTECTIVE_STOP;
+  s.runtime_state = ur::RUNTIME_PLAYING;
+  const std::string payload = ur::encode_state(7, s);
+  // 1 recipe id + 1 double + 3 x 6 doubles + 3 x 4-byte integers, big-endian.
+  ASSERT_EQ(payload.size(), 1u + 8 + 3 * 48 + 12);
+  EXPECT_EQ(std::uint8_t(payload[0]), 7);
+  EXPECT_EQ(std::uint8_t(payload[1]), 0x40);  // 12.5 = 0x4029000000000000
+  EXPECT_EQ(std::uint8_t(payload[2]), 0x29);
+  const ur::RtdeState back = ur::decode_state(payload.substr(1));
+  EXPECT_EQ(back.actual_tcp_pose, s.actual_tcp_pose);
+  EXPECT_EQ(back.actual_tcp_force, s.actual_tcp_force);
+  EXPECT_EQ(back.safety_mode, ur::SAFETY_MODE_PROTECTIVE_STOP);
+  EXPECT_EQ(ur::rtde_package('V', ur::Writer().u16(2).data()), std::string("\x00\x05V\x00\x02", 5));
+
+  ur::RobotMessage m;
+  m.message_type = 10;
+  m.line = 42;
+  m.column = 3;
+  m.text = "boom";
+  std::string stream = ur::encode_robot_message(m) + std::string(2, '\0');
+  ur::RobotMessage got;
+  bool is_message = false;
+  ASSERT_TRUE(ur::next_secondary_package(stream, got, is_message));
+  EXPECT_TRUE(is_message);
+  EXPECT_EQ(got.line, 42);
+  EXPECT_EQ(got.text, "boom");
+  EXPECT_EQ(stream.size(), 2u);                               // the next package's start stays
+  EXPECT_FALSE(ur::next_secondary_package(stream, got, is_message));
+}
+
+TEST(UrScript, ReadsTheGeneratedProgramWithItsForceMoves) {
+  const ScriptProgram program = read_urscript(generated_script());
+  EXPECT_EQ(program.name, "deflash_program");
+  // movej to the first pose, the approach movel, 4 presses, the retract movel.
+  ASSERT_EQ(program.moves.size(), 7u);
+  EXPECT_EQ(program.moves[0].kind, ScriptMove::Kind::movej_pose);
+  EXPECT_FALSE(program.moves[1].in_force_mode);
+  for (std::size_t i = 2; i <= 5; ++i) {
+    EXPECT_EQ(program.moves[i].kind, ScriptMove::Kind::movel);
+    EXPECT_TRUE(program.moves[i].in_force_mode);
+    EXPECT_DOUBLE_EQ(program.moves[i].force_n, kForceN);
+    EXPECT_DOUBLE_EQ(program.moves[i].v, 0.01);
+  }
+  EXPECT_FALSE(program.moves[6].in_force_mode);
+  EXPECT_NEAR(pose_position_mm(program.moves[5].target).x(), 440, 1e-9);
+  EXPECT_THROW(read_urscript("def p():\n  movel(p[1, 2, 3], v=0.1)\nend\n"), Error);
+  EXPECT_THROW(read_urscript("movel(p[0, 0, 0, 0, 0, 0])\n"), Error);
+}
+
+TEST(UrExecution, RunsToTheEndAndTheMeasuredPathFollowsThePlan) {
+  Cell cell;
+  std::vector<ExecutionProgress> progress;
+  std::string uploaded, started;
+  ExecutionCallbacks callbacks;
+  callbacks.uploaded = [&](const std::string& what) { uploaded = what; };
+  callbacks.started = [&](const std::string& what) { started = what; };
+  callbacks.progress = [&](const ExecutionProgress& p) { progress.push_back(p); };
+  const ExecutionResult r = cell.run({true, true}, callbacks);
+  ASSERT_EQ(r.state, "finished") << r.reason;
+  EXPECT_FALSE(uploaded.empty());
+  EXPECT_NE(r.controller.find("URControl 5.11"), std::string::npos);
+  EXPECT_EQ(cell.emulator.state().programs_started, 1);
+  EXPECT_GT(r.samples.size(), 20u);
+  EXPECT_GT(r.compared_samples, 10u);
+  // The emulator's tracking error is up to 0.05 mm; the plan's straight segments are followed exactly.
+  EXPECT_LE(r.max_deviation_mm, 0.05 + 1e-6);
+  EXPECT_GT(r.max_deviation_mm, 0.0);
+  ASSERT_TRUE(r.contact);
+  EXPECT_NEAR(r.force_min_n, kForceN, kForceN * 0.02 + 1e-9);
+  EXPECT_NEAR(r.force_max_n, kForceN, kForceN * 0.02 + 1e-9);
+  EXPECT_EQ(r.progress.waypoints_done, r.progress.waypoints_total);
+  EXPECT_EQ(r.progress.passes_done, 1u);
+  EXPECT_GT(r.finished_ns, r.started_ns);
+  const std::string json = execution_json(r, "job-1");
+  EXPECT_NE(json.find("\"schema\": \"deflash.execution/1\""), std::string::npos);
+  EXPECT_NE(json.find("\"state\": \"finished\""), std::string::npos);
+}
+
+TEST(UrExecution, NothingMovesWithoutArmingReleaseAndRemoteControl) {
+  {
+    Cell cell;
+    EXPECT_EQ(cell.run({false, true}).state, "refused");
+    const ExecutionResult r = cell.run({true, false});
+    EXPECT_EQ(r.state, "refused");
+    EXPECT_NE(r.reason.find("not released"), std::string::npos);
+    EXPECT_EQ(cell.emulator.state().programs_started, 0);
+  }
+  UrEmulatorOptions local;
+  local.remote = false;
+  Cell cell(local);
+  const ExecutionResult r = cell.run();
+  EXPECT_EQ(r.state, "refused");
+  EXPECT_NE(r.reason.find("local control"), std::string::npos);
+  EXPECT_EQ(cell.emulator.state().programs_started, 0);
+  EXPECT_DOUBLE_EQ(cell.emulator.state().travelled_mm, 0);
+}
+
+TEST(UrExecution, ProtectiveStopAbortsWithTheControllersReason) {
+  UrEmulatorOptions options;
+  options.protective_stop_after_s = 3;
+  Cell cell(options);
+  const ExecutionResult r = cell.run();
+  EXPECT_EQ(r.state, "aborted");
+  EXPECT_NE(r.reason.find("PROTECTIVE_STOP"), std::string::npos) << r.reason;
+  EXPECT_NE(r.reason.find("Protective stop"), std::string::npos) << r.reason;
+  EXPECT_FALSE(cell.emulator.state().running);
+  EXPECT_LT(r.progress.waypoints_done, r.progress.waypoints_total);
+}
+
+TEST(UrExecution, ProgramErrorAbortsWithTheLine) {
+  UrEmulatorOptions options;
+  options.program_error_after_s = 3;
+  Cell cell(options);
+  const ExecutionResult r = cell.run();
+  EXPECT_EQ(r.state, "aborted");
+  EXPECT_NE(r.reason.find("runtime exception at line"), std::string::npos) << r.reason;
+}
+
+TEST(UrExecution, ConnectionLossStopsTheProgramAndFailsTheJob) {
+  UrEmulatorOptions options;
+  options.drop_after_s = 3;
+  Cell cell(options);
+  const ExecutionResult r = cell.run();
+  EXPECT_EQ(r.state, "failed");
+  EXPECT_NE(r.reason.find("connection to RTDE lost"), std::string::npos) << r.reason;
+  EXPECT_NE(r.reason.find("stopped over the dashboard"), std::string::npos) << r.reason;
+  EXPECT_FALSE(cell.emulator.state().running);  // not left running, not resumed
+  EXPECT_EQ(cell.emulator.state().programs_started, 1);
+}
+
+TEST(UrExecution, SlowAcknowledgementFailsBeforeAnythingMoves) {
+  UrEmulatorOptions options;
+  options.ack_delay_ms = 400;
+  Cell cell(options, 150ms);
+  const ExecutionResult r = cell.run();
+  EXPECT_EQ(r.state, "failed");
+  EXPECT_NE(r.reason.find("no answer within"), std::string::npos) << r.reason;
+  EXPECT_EQ(cell.emulator.state().programs_started, 0);
+}
+
+TEST(UrExecution, AbortStopsTheArm) {
+  Cell cell;
+  std::atomic<bool> abort{false};
+  ExecutionCallbacks callbacks;
+  callbacks.progress = [&](const ExecutionProgress& p) {
+    if (p.waypoints_done >= 2) abort = true;
+  };
+  callbacks.abort_requested = [&]() -> std::string { return abort ? "aborted by deflashctl@test" : ""; };
+  const ExecutionResult r = [&] {
+    const std::string script = generated_script();
+    ExecutionOptions o;
+    o.progress_interval = 50ms;
+    return execute_program(*cell.driver, "p", script, planned_path(read_urscript(script), "ur5e"), {true, true}, callbacks, o);
+  }();
+  EXPECT_EQ(r.state, "aborted");
+  EXPECT_EQ(r.reason, "aborted by deflashctl@test");
+  const UrEmulatorState after = cell.emulator.state();
+  EXPECT_FALSE(after.running);
+  std::this_thread::sleep_for(100ms);
+  EXPECT_DOUBLE_EQ(cell.emulator.state().travelled_mm, after.travelled_mm);  // the arm stands
+  EXPECT_LT(r.progress.waypoints_done, r.progress.waypoints_total);
+}
