@@ -3,12 +3,15 @@
 // It refuses a path whose registration or validation did not pass its gate, whatever the stage before says.
 #include <filesystem>
 
+#include "deflash/controller/urscript.hpp"
 #include "deflash/core/error.hpp"
+#include "deflash/process/cell_job.hpp"
 #include "deflash/core/format.hpp"
 #include "deflash/io/file.hpp"
 #include "deflash/service/job_inputs.hpp"
 #include "deflash/service/messages.hpp"
 #include "deflash/service/service_main.hpp"
+#include "execution.hpp"
 
 namespace fs = std::filesystem;
 using namespace deflash;
@@ -50,14 +53,17 @@ std::string file_name_of(const std::string& job_id) {
 
 class RobotGateway final : public StageHandler {
  public:
-  RobotGateway(ServiceContext& context, robot::Calibration calibration, fs::path program_dir)
+  RobotGateway(ServiceContext& context, robot::Calibration calibration, fs::path program_dir,
+               gateway::ControllerSettings controller)
       : context_(context),
         base_options_(read_pipeline_options(context.config)),
         calibration_(std::move(calibration)),
         program_dir_(std::move(program_dir)),
         paths_(context.participant, dds::qos::stage_results(), copy_path),
         programs_(context.participant, dds::qos::stage_results(), context.service.retention_jobs),
-        executions_(context.participant, dds::qos::stage_results(), context.service.retention_jobs) {}
+        executions_(context.participant, dds::qos::stage_results(), context.service.retention_jobs) {
+    if (!controller.brand.empty()) supervisor_ = std::make_unique<gateway::Supervisor>(context, std::move(controller));
+  }
 
   void poll(std::chrono::milliseconds timeout, std::vector<std::string>& arrived) override { paths_.poll(timeout, arrived); }
   void forget(const std::string& job_id) override { paths_.forget(job_id); }
@@ -83,17 +89,28 @@ class RobotGateway final : public StageHandler {
     } catch (const std::exception& e) {
       return {false, std::string("no robot program: ") + e.what(), {}};
     }
+    // With a controller: the cell's process plan and its URScript program, which the supervisor runs.
+    std::string script;
+    std::vector<controller::PlannedPoint> plan;
+    if (supervisor_) {
+      try {
+        script = ur_program(input, options, job_id, program->tool_path, plan);
+        file = program_dir_ / (file_name_of(job_id) + ".script");
+      } catch (const std::exception& e) {
+        return {false, std::string("no URScript program: ") + e.what(), {}};
+      }
+    }
     const std::string summary = std::to_string(program->rapid.target_count) + " targets at " +
                                 format_fixed(program->tool_path.spacing_mm, 2) + " mm, " + file.string();
-    auto publish = [this, &input, program, file, job_id, options]() {
-      io::write_file_atomically(file, program->rapid.module_text);
+    auto publish = [this, &input, program, file, job_id, options, script, plan]() {
+      io::write_file_atomically(file, script.empty() ? program->rapid.module_text : script);
       dds::Borrowed kept;
       deflash_bus_RobotProgram message{};
       dds::copy_bounded(message.job_id, job_id, "RobotProgram.job_id");
       dds::copy_bounded(message.cell_id, input.job.cell_id, "RobotProgram.cell_id");
-      dds::copy_bounded(message.language, "ABB RAPID", "RobotProgram.language");
+      dds::copy_bounded(message.language, script.empty() ? "ABB RAPID" : "URScript", "RobotProgram.language");
       dds::copy_bounded(message.module_name, options.rapid.module_name, "RobotProgram.module_name");
-      dds::borrow(message.program, program->rapid.module_text);
+      dds::borrow(message.program, script.empty() ? program->rapid.module_text : script);
       dds::borrow(message.program_file, kept.keep(file.string()));
       dds::borrow(message.calibration_id, calibration_.id);
       const bool base = calibration_.T_workobject_to_base.isIdentity(0);
@@ -103,6 +120,7 @@ class RobotGateway final : public StageHandler {
       message.speed_mm_s = options.rapid.speed_mm_s;
       message.zone_mm = options.rapid.zone_mm;
       programs_.write(message);
+      if (supervisor_) return supervisor_->submit(job_id, script, plan);  // it reports the execution
 
       deflash_bus_ExecutionReport execution{};
       dds::copy_bounded(execution.job_id, job_id, "ExecutionReport.job_id");
@@ -117,6 +135,22 @@ class RobotGateway final : public StageHandler {
   }
 
  private:
+  // The process plan of the job's tool path for the calibration's UR arm, its URScript, and the planned TCP
+  // targets of that script (robot base frame). Throws Error when the plan or the reach check fails.
+  std::string ur_program(const PathInput& input, const pipeline::PipelineOptions& options, const std::string& job_id,
+                         const robot::ToolPath& tool_path, std::vector<controller::PlannedPoint>& plan) const {
+    process::FlashProfile profile;
+    profile.s_mm = input.path.contour_arc_length_mm;
+    profile.height_mm = input.path.contour_flash_height_mm;
+    process::CellOptions cell = options.cell;
+    cell.format = process::ProgramFormat::urscript;
+    const process::CellJob job = process::plan_cell_job(tool_path, profile, calibration_, cell, job_id, input.job.part_number);
+    require(job.reach.ok, "unreachable: " + job.reach.reason);
+    const std::string text = job.programs.at(0).text;
+    plan = controller::planned_path(controller::read_urscript(text), calibration_.robot_model);
+    return text;
+  }
+
   ServiceContext& context_;
   pipeline::PipelineOptions base_options_;
   robot::Calibration calibration_;
@@ -124,12 +158,14 @@ class RobotGateway final : public StageHandler {
   JobInputs<deflash_bus_GrindingPath, PathInput> paths_;
   ResultWriter<deflash_bus_RobotProgram> programs_;
   ResultWriter<deflash_bus_ExecutionReport> executions_;
+  std::unique_ptr<gateway::Supervisor> supervisor_;  // with a controller: runs the programs
 };
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string calibration_flag, program_dir_flag;
+  std::string calibration_flag, program_dir_flag, ur_controller_flag;
+  bool armed_flag = false;
   ServiceDefinition definition;
   definition.stage = deflash_bus_STAGE_ROBOT_GATEWAY;
   definition.name = "robot-gateway";
@@ -137,12 +173,18 @@ int main(int argc, char** argv) {
   definition.add_flags = [&](CLI::App& app) {
     app.add_option("--calibration", calibration_flag, "scanner-to-robot calibration (YAML)");
     app.add_option("--program-dir", program_dir_flag, "directory the RAPID modules are written to");
+    app.add_option("--ur-controller", ur_controller_flag,
+                   "HOST:DASHBOARD:SECONDARY:RTDE ports of a Universal Robots controller (robot_gateway.controller)");
+    app.add_flag("--armed", armed_flag, "the cell may move: released jobs run on the controller");
   };
   definition.make_handler = [&](ServiceContext& context) -> std::unique_ptr<StageHandler> {
     pipeline::YamlSection section = context.config.section("robot_gateway");
     std::string calibration_file, program_dir;
     section.read("calibration", calibration_file);
     section.read("program_dir", program_dir);
+    gateway::ControllerSettings controller = gateway::read_controller_settings(section);
+    if (!ur_controller_flag.empty()) gateway::set_ur_endpoint(controller, ur_controller_flag);
+    if (armed_flag) controller.armed = true;
     section.reject_unknown();
     if (!calibration_flag.empty()) calibration_file = calibration_flag;
     if (!program_dir_flag.empty()) program_dir = program_dir_flag;
@@ -154,7 +196,9 @@ int main(int argc, char** argv) {
     fs::create_directories(program_dir, error);
     require(!error && fs::is_directory(program_dir), "program directory " + program_dir + ": cannot create it");
     context.log.info("", "calibration '" + calibration.id + "' from " + calibration_file + "; programs to " + program_dir);
-    return std::make_unique<RobotGateway>(context, std::move(calibration), fs::path(program_dir));
+    if (!controller.brand.empty())
+      context.log.info("", "controller: " + controller.brand + " at " + controller.ur.host + (controller.armed ? ", armed" : ", NOT armed: nothing will move"));
+    return std::make_unique<RobotGateway>(context, std::move(calibration), fs::path(program_dir), std::move(controller));
   };
   return service_main(argc, argv, definition);
 }

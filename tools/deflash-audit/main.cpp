@@ -180,9 +180,20 @@ std::string describe(const std::string& topic, const std::vector<std::uint8_t>& 
   }
   if (topic == deflash_bus_TOPIC_EXECUTION_REPORT) {
     const dds::Deserialized<deflash_bus_ExecutionReport> m(cdr.data(), cdr.size());
-    static const char* const states[] = {"program ready", "running", "completed", "aborted"};
-    return std::string("execution   ") + states[m->state] + " by " + std::string(dds::bounded_view(m->worker_id)) + ": " +
-           std::string(dds::unbounded_view(m->message));
+    static const char* const states[] = {"program ready", "running", "completed", "aborted", "uploaded", "failed", "refused"};
+    const char* state = m->state < sizeof states / sizeof *states ? states[m->state] : "unknown state";
+    std::string line = std::string("execution   ") + state + " by " + std::string(dds::bounded_view(m->worker_id)) + ": " +
+                       std::string(dds::unbounded_view(m->message));
+    const std::string reason(dds::unbounded_view(m->reason));
+    if (!reason.empty()) line += " (" + reason + ")";
+    return line;
+  }
+  if (topic == deflash_bus_TOPIC_MEASURED_PATH) {
+    const dds::Deserialized<deflash_bus_MeasuredPath> m(cdr.data(), cdr.size());
+    const double duration = m->t_s._length > 1 ? m->t_s._buffer[m->t_s._length - 1] - m->t_s._buffer[0] : 0;
+    return "measured    " + std::to_string(m->t_s._length) + " TCP samples over " + format("%.2f s", duration) +
+           " in frame " + std::string(dds::bounded_view(m->frame)) +
+           format(", largest deviation from the plan %.3f mm", m->max_deviation_mm);
   }
   if (topic == deflash_bus_TOPIC_POINT_CLOUD) {
     const dds::Deserialized<deflash_bus_PointCloudSample> m(cdr.data(), cdr.size());

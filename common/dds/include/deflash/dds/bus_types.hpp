@@ -88,4 +88,10 @@ struct TopicDescriptor<deflash_bus_ExecutionReport> {
   static constexpr const char* topic_name = deflash_bus_TOPIC_EXECUTION_REPORT;
 };
 
+template <>
+struct TopicDescriptor<deflash_bus_MeasuredPath> {
+  static const dds_topic_descriptor_t& descriptor() noexcept { return deflash_bus_MeasuredPath_desc; }
+  static constexpr const char* topic_name = deflash_bus_TOPIC_MEASURED_PATH;
+};
+
 }  // namespace deflash::dds
