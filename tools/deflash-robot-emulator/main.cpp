@@ -8,6 +8,8 @@
 // that many simulated seconds into a program; `emulator fault NAME` on the dashboard port injects one now.
 // Only the Universal Robots controller is emulated so far (docs/robots.md).
 #include <csignal>
+#include <cstdio>
+#include <fstream>
 #include <iostream>
 #include <thread>
 
@@ -28,6 +30,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> faults;
   controller::UrEmulatorOptions options;
   bool local = false, manual = false, power_off = false;
+  std::string ready_file;
   app.add_option("--brand", brand, "controller to emulate: ur (abb and kuka: not yet)")->required()
       ->check(CLI::IsMember({"ur", "abb", "kuka"}));
   app.add_option("--listen", listen, "HOST[:PORT] (loopback); PORT: the dashboard port, 0 for free ports");
@@ -39,6 +42,7 @@ int main(int argc, char** argv) {
   app.add_flag("--local", local, "the controller is in local control (refuses network programs)");
   app.add_flag("--manual", manual, "the controller is in manual mode");
   app.add_flag("--power-off", power_off, "the arm is powered off");
+  app.add_option("--ready-file", ready_file, "written with the ports line once listening (deploy/cell)");
   CLI11_PARSE(app, argc, argv);
   try {
     if (brand != "ur") throw Error("--brand " + brand + ": not emulated yet (only ur; docs/robots.md)");
@@ -61,8 +65,14 @@ int main(int argc, char** argv) {
     controller::UrEmulator emulator(options);
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
-    std::cout << "ur dashboard=" << emulator.dashboard_port() << " secondary=" << emulator.secondary_port()
-              << " rtde=" << emulator.rtde_port() << std::endl;
+    const std::string ports = "ur dashboard=" + std::to_string(emulator.dashboard_port()) +
+                              " secondary=" + std::to_string(emulator.secondary_port()) +
+                              " rtde=" + std::to_string(emulator.rtde_port());
+    std::cout << ports << std::endl;
+    if (!ready_file.empty()) {
+      std::ofstream(ready_file + ".tmp") << ports << "\n";
+      std::rename((ready_file + ".tmp").c_str(), ready_file.c_str());
+    }
     while (!stop_requested) std::this_thread::sleep_for(std::chrono::milliseconds(100));
     return 0;
   } catch (const std::exception& error) {

@@ -40,6 +40,7 @@
 #include "deflash/service/log.hpp"
 #include "deflash/service/messages.hpp"
 #include "deflash/service/service_main.hpp"
+#include "execution.hpp"
 
 namespace fs = std::filesystem;
 using namespace deflash;
@@ -325,6 +326,7 @@ int result(const BusSettings& settings, const std::string& job_id, const fs::pat
   }
   bool ok = false;
   for (const fs::path& file : job.write(out, ok)) std::cout << file.string() << "\n";
+  if (const auto file = ctl::write_execution(bus.participant, job_id, out, 2.0)) std::cout << file->string() << "\n";
   return ok ? 0 : 1;
 }
 
@@ -368,6 +370,18 @@ int main(int argc, char** argv) {
   result_cmd->add_option("--out", out, "output directory")->required();
   result_cmd->add_option("--timeout", result_timeout_s, "seconds to wait for the results");
 
+  // Robot commands (docs/robots.md).
+  std::string issued_by = std::getenv("USER") ? std::getenv("USER") : "mes", control_reason;
+  double control_timeout_s = 10;
+  CLI::App* release_cmd = app.add_subcommand("release", "release a job's robot program: the armed cell may run it");
+  CLI::App* abort_cmd = app.add_subcommand("abort", "abort a job: a running robot program is stopped");
+  for (CLI::App* cmd : {release_cmd, abort_cmd}) {
+    cmd->add_option("job", job_id, "job id")->required();
+    cmd->add_option("--by", issued_by, "who gives the command (default: $USER)");
+    cmd->add_option("--reason", control_reason, "why, for the audit");
+    cmd->add_option("--timeout", control_timeout_s, "seconds to wait for the robot gateway");
+  }
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -380,6 +394,8 @@ int main(int argc, char** argv) {
     if (*status_cmd) return status(settings, job_id);
     if (app.got_subcommand("list")) return list(settings);
     if (*result_cmd) return result(settings, job_id, out, result_timeout_s);
+    if (*release_cmd || *abort_cmd)
+      return ctl::send_job_control(Bus(settings).participant, job_id, abort_cmd->parsed(), issued_by, control_reason, control_timeout_s);
   } catch (const std::exception& e) {
     std::cerr << "deflashctl: " << e.what() << "\n";
     return 2;
