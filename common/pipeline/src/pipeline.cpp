@@ -167,6 +167,8 @@ ReferenceHandle load_reference(const std::filesystem::path& file, const Pipeline
 }
 
 const ReferenceInfo& info(const ReferenceModel& model) { return model.info; }
+const geometry::Surface& surface(const ReferenceModel& model) { return *model.surface; }
+const registration::PreparedReference& prepared(const ReferenceModel& model) { return model.prepared; }
 
 PointCloud load_scan(const std::filesystem::path& file) {
   PointCloud scan = io::read_point_cloud(file).cloud;

@@ -56,6 +56,10 @@ ReferenceHandle load_reference(const std::filesystem::path& file, const Pipeline
 ReferenceHandle make_reference(const TriangleMesh& mesh, const PipelineOptions& options, const std::string& label);
 ReferenceHandle make_reference(const PointCloud& points, const PipelineOptions& options, const std::string& label);
 const ReferenceInfo& info(const ReferenceModel& model);
+// What later measurements of the same part reuse (the post-grind verification): the surface distances are
+// measured against, and the registration's prepared reference (reference frame).
+const geometry::Surface& surface(const ReferenceModel& model);
+const registration::PreparedReference& prepared(const ReferenceModel& model);
 
 // Reads a scan (.ply or .pcd; an organized PCD keeps its grid). Throws Error naming the file.
 PointCloud load_scan(const std::filesystem::path& file);
