@@ -3,6 +3,7 @@
 //   deflash run --reference REF --scan SCAN --out DIR [--config FILE] [--calibration FILE]
 //               [--program-format rapid|krl|urscript]
 //   deflash seams --template T --scan S --out DIR [--calibration FILE] [...]
+//   deflash verify --reference REF --scan POST --of DIR --out DIR2 [...]   (verify_command.hpp)
 //
 // Exit status: 0 done (a path, or a report that there is no flash to grind); 1 the run failed (registration gate, no contour, bad input data: the
 // reason is printed and in DIR/report.json); 2 the command line or the configuration is wrong.
@@ -27,6 +28,7 @@
 #include "deflash/process/cell_job.hpp"
 #include "deflash/robot/rapid.hpp"
 #include "deflash/seams/inspection.hpp"
+#include "verify_command.hpp"
 
 namespace {
 
@@ -310,6 +312,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   seams_app->add_flag("--quiet,-q", seams.quiet, "Print nothing on success");
 
+  VerifyCommand verify;
+  CLI::App* verify_app = add_verify_command(app, verify);
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -318,5 +323,6 @@ int main(int argc, char** argv) {
   }
   if (*run) return run_command(reference, scan, out, config, calibration, program_format, quiet);
   if (*seams_app) return seams_command(seams);
+  if (*verify_app) return verify_command(verify);
   return 2;
 }

@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "deflash/core/error.hpp"
+#include "deflash/core/format.hpp"
 #include "deflash/geometry/geometry.hpp"
 #include "deflash/io/file.hpp"
 #include "deflash/segmentation/height_map.hpp"
@@ -162,7 +163,7 @@ std::vector<std::uint8_t> residual_png(const VerifyResult& result, const PointCl
   std::vector<segmentation::PointClass> classes(post_scan.size(), segmentation::PointClass::Body);
   std::vector<float> heights(post_scan.size(), 0.0f);
   // Only the band around the path is judged: elsewhere the part is body whatever the scan shows.
-  constexpr float kShown = 0.005f;  // residuals below 5 um are drawn as body
+  constexpr float kShown = 0.02f;  // below 20 um (the noise left after filtering) drawn as body
   for (std::size_t i = 0; i < post_scan.size(); ++i) {
     if (result.s_mm[i] < 0) continue;
     heights[i] = result.height_mm[i];
@@ -180,6 +181,43 @@ std::vector<std::uint8_t> residual_png(const VerifyResult& result, const PointCl
   segmentation::encode_height_map_png(png, post_scan.points, classes, heights, projection,
                                       pipeline_options.output.image_mm_per_pixel, map);
   return png;
+}
+
+std::vector<std::string> write_outputs(const VerifyResult& result, const PointCloud& post_scan, const std::string& directory,
+                                       const std::string& of_job, const VerifyOptions& options,
+                                       const pipeline::PipelineOptions& pipeline_options) {
+  const std::filesystem::path dir(directory);
+  for (const char* name : {"verify.json", "residual.png"}) {
+    std::error_code ignored;
+    std::filesystem::remove(dir / name, ignored);
+  }
+  std::vector<std::string> written;
+  if (result.status == "ok") {
+    io::write_file_atomically(dir / "residual.png", residual_png(result, post_scan, pipeline_options));
+    written.push_back((dir / "residual.png").string());
+  }
+  io::write_file_atomically(dir / "verify.json", to_json(result, of_job, options));
+  written.push_back((dir / "verify.json").string());
+  return written;
+}
+
+std::string summary(const VerifyResult& result) {
+  if (result.status != "ok") return "verification FAILED: " + result.failure + "\n";
+  std::string out = std::string(result.passed ? "PASSED" : "NOT PASSED") + " (" + result.verdict + ")\n";
+  out += "residual: mean " + format_fixed(result.residual.mean_mm, 3) + " mm, p95 " + format_fixed(result.residual.p95_mm, 3) +
+         " mm, max " + format_fixed(result.residual.max_mm, 3) + " mm over " + std::to_string(result.residual.count) +
+         " points within the band; gouge max " + format_fixed(result.gouge.max_mm, 3) + " mm; pose " +
+         (result.global_registration ? "registered afresh" : "the job's, refined") + " (fitness " +
+         format_fixed(result.fitness, 3) + ", RMSE " + format_fixed(result.inlier_rmse_mm, 4) + " mm)\n";
+  if (result.regrind.empty()) {
+    out += "re-grind: none\n";
+  } else {
+    out += "re-grind:";
+    for (const RegrindSpan& s : result.regrind)
+      out += " s " + format_fixed(s.s_from_mm, 1) + ".." + format_fixed(s.s_to_mm, 1) + " mm (depth " + format_fixed(s.depth_mm, 3) + " mm)";
+    out += "\n";
+  }
+  return out;
 }
 
 }  // namespace deflash::verify

@@ -115,4 +115,13 @@ std::string to_json(const VerifyResult& result, const std::string& of_job, const
 std::vector<std::uint8_t> residual_png(const VerifyResult& result, const PointCloud& post_scan,
                                        const pipeline::PipelineOptions& pipeline_options);
 
+// Writes DIR/verify.json and, when the scan was measured, DIR/residual.png (an earlier run's files removed
+// first; the JSON last). Returns the files written.
+std::vector<std::string> write_outputs(const VerifyResult& result, const PointCloud& post_scan, const std::string& directory,
+                                       const std::string& of_job, const VerifyOptions& options,
+                                       const pipeline::PipelineOptions& pipeline_options);
+
+// Three lines for a person: the verdict, the residual and gouge figures, the re-grind plan.
+std::string summary(const VerifyResult& result);
+
 }  // namespace deflash::verify
