@@ -4,6 +4,9 @@
 # the casting is submitted with deflashctl as the MES would, followed to the end, and its results fetched:
 # the report, the flash cloud, the images and the ABB RAPID program. The audit recorder keeps everything
 # that crossed the bus; after the cell is stopped, the recording is verified and the job's history shown.
+# Then the loop is closed in one process: the casting is ground in the simulator with one stretch left
+# under-ground, verified (not passed: a re-grind plan over that stretch), re-ground by the plan and
+# verified again (passed).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 synth="$root/build/tools/synth-casting/deflash-synth-casting"
@@ -33,6 +36,19 @@ trap - EXIT
 echo "demo: the audit recording of job $job:"
 "$audit" job "$job" --dir "$out/audit" | sed 's/^/  /'
 "$audit" verify "$out/audit" | tail -n 1 | sed 's/^/demo: /'
+grind="$root/build/tools/synth-grind/deflash-synth-grind"
+deflash="$root/build/tools/deflash/deflash"
+if [ -x "$grind" ] && [ -x "$deflash" ]; then
+  "$grind" --casting "$out/casting" --scan "$out/casting/scan.pcd" --of "$out/result" --out "$out/ground-1" \
+    --under-ground-at-top 12:0.3 --refixture | sed 's/^/demo: grind 1: /'
+  "$deflash" verify --reference "$out/casting/reference.ply" --scan "$out/ground-1/scan.pcd" --of "$out/result" \
+    --out "$out/verify-1" | sed 's/^/demo: verify 1: /' || [ "$?" -eq 3 ]   # 3: not passed, a re-grind plan
+  "$grind" --casting "$out/casting" --scan "$out/ground-1/scan.pcd" --of "$out/verify-1" --out "$out/ground-2" --seed 2 \
+    | sed 's/^/demo: re-grind: /'
+  "$deflash" verify --reference "$out/casting/reference.ply" --scan "$out/ground-2/scan.pcd" --of "$out/verify-1" \
+    --out "$out/verify-2" | sed 's/^/demo: verify 2: /'
+  echo "demo: verified  $out/verify-1/verify.json (re-grind plan) $out/verify-2/verify.json (passed), residual.png in each"
+fi
 echo "demo: report    $out/result/report.json"
 echo "demo: flash     $out/result/flash.ply (flash points with their height in mm, scan frame)"
 echo "demo: images    $out/result/heightmap.png $out/result/path.png"

@@ -2,7 +2,8 @@
 // re-grind plan), for the demo and for trying `deflash verify`.
 //
 //   deflash-synth-grind --casting DIR --scan FILE --of JOBDIR --out DIR2 [--passes N] [--depth-per-pass MM]
-//                       [--wheel-radius MM] [--under-ground FROM:TO:RESIDUAL ...] [--gouge S:DEPTH]
+//                       [--wheel-radius MM] [--under-ground FROM:TO:RESIDUAL ...]
+//                       [--under-ground-at-top LENGTH:RESIDUAL] [--gouge S:DEPTH]
 //                       [--noise MM] [--seed N] [--refixture]
 //
 // --casting is deflash-synth-casting's output (the exact part surface, truth.json), --scan the scan before
@@ -44,7 +45,7 @@ std::vector<double> split_numbers(const std::string& text, std::size_t count, co
 int main(int argc, char** argv) {
   using namespace deflash;
   CLI::App app{"deflash-synth-grind: the post-grind scan of a synthetic casting, with its exact residual"};
-  std::string casting_dir, scan_file, of_dir, out_dir, gouge;
+  std::string casting_dir, scan_file, of_dir, out_dir, gouge, at_top;
   std::vector<std::string> under_ground;
   bool refixture = false;
   synthetic::GrindOptions options;
@@ -57,6 +58,8 @@ int main(int argc, char** argv) {
   app.add_option("--depth-per-pass", options.tool.depth_per_pass_mm, "mm")->capture_default_str();
   app.add_option("--wheel-radius", options.tool.wheel_radius_mm, "mm")->capture_default_str();
   app.add_option("--under-ground", under_ground, "FROM:TO:RESIDUAL (mm of arc length along the path, mm left)");
+  app.add_option("--under-ground-at-top", at_top,
+                 "LENGTH:RESIDUAL: an under-ground stretch of LENGTH mm centred where the flash is highest");
   app.add_option("--gouge", gouge, "S:DEPTH (mm along the path, mm below the nominal surface)");
   app.add_option("--noise", options.noise_sigma_mm, "scanner noise sigma of the ground surface, mm")->capture_default_str();
   app.add_option("--seed", options.seed, "random seed")->capture_default_str();
@@ -95,6 +98,22 @@ int main(int argc, char** argv) {
         options.only_spans.emplace_back(span.at("s_from_mm").get<double>(), span.at("s_to_mm").get<double>());
     }
     const PointCloud scan = pipeline::load_scan(scan_file);
+    if (!at_top.empty()) {
+      // Where the flash is highest: a dry run (no pass, no noise) gives every point's flash height and s.
+      const auto v = split_numbers(at_top, 2, "--under-ground-at-top");
+      synthetic::GrindOptions dry = options;
+      dry.tool.passes_run = 0;
+      dry.noise_sigma_mm = 0;
+      dry.under_ground.clear();
+      dry.gouge.reset();
+      const synthetic::GrindResult raw = synthetic::grind(scan, surface, job.T_reference_to_scan, job.path, dry);
+      std::size_t top = 0;
+      for (std::size_t i = 0; i < raw.residual_mm.size(); ++i)
+        if (raw.residual_mm[i] > raw.residual_mm[top]) top = i;
+      const double s0 = std::max(v[0] / 2, double(raw.s_mm[top]));
+      options.under_ground.push_back({s0 - v[0] / 2, s0 + v[0] / 2, v[1]});
+      std::printf("under-ground: s %.1f..%.1f mm along the path, %.3f mm left\n", s0 - v[0] / 2, s0 + v[0] / 2, v[1]);
+    }
     const synthetic::GrindResult g = synthetic::grind(scan, surface, job.T_reference_to_scan, job.path, options);
     std::filesystem::create_directories(out_dir);
     io::write_pcd(g.scan, std::filesystem::path(out_dir) / "scan.pcd");
