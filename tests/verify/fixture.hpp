@@ -19,7 +19,16 @@ struct GrindFixture {
   pipeline::ReferenceHandle reference;
   pipeline::Result job;
   pathfit::Nurbs path;  // the job's path, scan frame
+  synthetic::GrindResult perfect;  // every pass run, the part refixtured (refixtured())
 };
+
+// The part taken off the fixture and put back: 0.4 deg about a tilted axis, 0.3 mm.
+inline Eigen::Matrix4d refixtured() {
+  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+  T.topLeftCorner<3, 3>() = Eigen::AngleAxisd(0.4 * M_PI / 180, Eigen::Vector3d(0.3, -0.5, 0.8).normalized()).toRotationMatrix();
+  T.topRightCorner<3, 1>() = Eigen::Vector3d(0.2, -0.1, 0.15);
+  return T;
+}
 
 inline const GrindFixture& grind_fixture() {
   static const GrindFixture* fixture = [] {
@@ -34,18 +43,15 @@ inline const GrindFixture& grind_fixture() {
     f->options.reference.mesh_sample_points = 30000;
     f->reference = pipeline::make_reference(f->casting.reference_mesh, f->options, "generated mesh");
     f->job = pipeline::run(*f->reference, f->casting.scan, f->options);
-    if (f->job.path) f->path = *f->job.path;
+    if (f->job.path) {
+      f->path = *f->job.path;
+      synthetic::GrindOptions perfect;
+      perfect.T_scan_to_post = refixtured();
+      f->perfect = synthetic::grind(f->casting.scan, *f->surface, f->casting.T_reference_to_scan, f->path, perfect);
+    }
     return f;
   }();
   return *fixture;
-}
-
-// The part taken off the fixture and put back: 0.4 deg about a tilted axis, 0.3 mm.
-inline Eigen::Matrix4d refixtured() {
-  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
-  T.topLeftCorner<3, 3>() = Eigen::AngleAxisd(0.4 * M_PI / 180, Eigen::Vector3d(0.3, -0.5, 0.8).normalized()).toRotationMatrix();
-  T.topRightCorner<3, 1>() = Eigen::Vector3d(0.2, -0.1, 0.15);
-  return T;
 }
 
 // Largest truth residual per span_mm span of the path (s from the simulator), over band points.

@@ -23,9 +23,9 @@ std::vector<double> exact_heights(const GrindResult& g, const CastingSurface& su
 TEST(Grinding, FullPassesLeaveTheNominalSurfaceWithFreshNoise) {
   const auto& f = grind_fixture();
   ASSERT_TRUE(f.job.ok()) << f.job.report.failure;
-  GrindOptions options;
+  GrindOptions options;  // what the fixture's perfect grind used
   options.T_scan_to_post = testing::refixtured();
-  const GrindResult g = grind(f.casting.scan, *f.surface, f.casting.T_reference_to_scan, f.path, options);
+  const GrindResult& g = f.perfect;
   EXPECT_GT(g.flash_top_mm, 0.5);  // there was flash to grind
   EXPECT_EQ(g.passes_needed, int(std::ceil(g.flash_top_mm / 0.5)));
   const std::vector<double> d = exact_heights(g, *f.surface);

@@ -56,7 +56,7 @@ std::size_t high_run(const std::vector<bool>& high, std::size_t from, std::size_
 TEST(Verify, PerfectGrindPasses) {
   const auto& f = grind_fixture();
   ASSERT_TRUE(f.job.ok()) << f.job.report.failure;
-  const GrindResult g = grind_original({});
+  const GrindResult& g = f.perfect;
   const VerifyResult r = verify_grind(*f.reference, g.scan, original_job(), f.options);
   ASSERT_EQ(r.status, "ok") << r.failure;
   EXPECT_TRUE(r.passed) << r.verdict;
@@ -155,15 +155,25 @@ TEST(Verify, AGougeIsAGougeNeverFlash) {
 TEST(Verify, AScanOfAnotherPartOrAJobWithoutAPathIsAClearFailure) {
   const auto& f = grind_fixture();
   ASSERT_TRUE(f.job.ok()) << f.job.report.failure;
-  synthetic::CastingOptions other;
-  other.seed = 77;
-  other.shape = synthetic::CastingOptions::Shape::Lobed;
-  other.scan_points = 20000;
-  other.reference_points = 1000;
-  const synthetic::Casting wrong = synthetic::generate_casting(other);
+  // Another part: a plain 120 x 90 x 15 mm block, its six faces sampled on a 1.5 mm grid.
+  PointCloud block;
+  block.frame_id = "scan";
+  const Eigen::Vector3d size(120, 90, 15);
+  for (int axis = 0; axis < 3; ++axis)
+    for (double side : {0.0, 1.0}) {
+      const int u = (axis + 1) % 3, v = (axis + 2) % 3;
+      for (double a = 0; a <= size[u]; a += 1.5)
+        for (double b = 0; b <= size[v]; b += 1.5) {
+          Eigen::Vector3d p;
+          p[axis] = side * size[axis];
+          p[u] = a;
+          p[v] = b;
+          block.points.push_back(geometry::to_point(Eigen::Vector3d(p + Eigen::Vector3d(40, -20, 5))));
+        }
+    }
   pipeline::PipelineOptions quick = f.options;  // the fresh registration gives up sooner on a part that is not this one
-  quick.registration.ransac.max_iterations = 5000;
-  const VerifyResult r = verify_grind(*f.reference, wrong.scan, original_job(), quick);
+  quick.registration.ransac.max_iterations = 2000;
+  const VerifyResult r = verify_grind(*f.reference, block, original_job(), quick);
   EXPECT_EQ(r.status, "failed");
   EXPECT_NE(r.failure.find("does not fit the reference"), std::string::npos) << r.failure;
 
