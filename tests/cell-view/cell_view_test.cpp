@@ -1,0 +1,191 @@
+// cell-view without a bus: the users file and its hashes, the 3D view's decimation, and the HTTP side
+// driven by raw requests, bad ones included (a server on a free loopback port, the state filled by hand).
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <fstream>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "cell_state.hpp"
+#include "deflash/dds/fields.hpp"
+#include "error_of.hpp"
+#include "http_client.hpp"
+#include "http_server.hpp"
+#include "scratch_dir.hpp"
+#include "users.hpp"
+
+namespace deflash::testing {
+namespace {
+
+using namespace deflash::cell_view;
+using nlohmann::json;
+
+TEST(CellViewUsers, HashesMatchOnlyTheirPasswordAndTheFileIsChecked) {
+  const std::string hash = hash_password("grind safely", 1000);
+  EXPECT_TRUE(password_matches("grind safely", hash));
+  EXPECT_FALSE(password_matches("grind safely ", hash));
+  EXPECT_FALSE(password_matches("grind safely", hash.substr(0, hash.size() - 1)));
+  EXPECT_NE(hash, hash_password("grind safely", 1000)) << "salted: the same password hashes differently";
+
+  ScratchDir dir;
+  const auto file = dir.path() / "users";
+  std::ofstream(file) << "# login role hash\nanna operator " << hash << "\n\nben viewer " << hash << "\n";
+  const auto users = read_users(file);
+  ASSERT_EQ(users.size(), 2u);
+  EXPECT_EQ(users[0].role, Role::operator_);
+  EXPECT_EQ(users[1].role, Role::viewer);
+
+  std::ofstream(file) << "anna admin " << hash << "\n";
+  EXPECT_NE(error_of([&] { read_users(file); }).find("line 1: unknown role 'admin'"), std::string::npos);
+  std::ofstream(file) << "anna viewer plain-text-password\n";
+  EXPECT_NE(error_of([&] { read_users(file); }).find("pbkdf2-sha256"), std::string::npos);
+  std::ofstream(file) << "anna viewer " << hash << "\nanna operator " << hash << "\n";
+  EXPECT_NE(error_of([&] { read_users(file); }).find("line 2: login 'anna' appears twice"), std::string::npos);
+}
+
+TEST(CellViewCloud, DecimationKeepsTheFlashAndSpreadsTheBody) {
+  std::vector<float> flash, body;
+  for (int i = 0; i < 1000; ++i) flash.insert(flash.end(), {float(i), 0, 0, 0.5f});
+  for (int i = 0; i < 300000; ++i) body.insert(body.end(), {float(i), 1, 0});
+  const auto view = decimate_for_view(flash, body, 100000);
+  ASSERT_EQ(view.size(), 4u * 100000);
+  for (int i = 0; i < 1000; ++i) ASSERT_EQ(view[4 * i + 3], 0.5f) << "flash point " << i;
+  EXPECT_TRUE(std::isnan(view[4 * 1000 + 3]));
+  EXPECT_EQ(view[4 * 1000], 0.f);                    // the body's first point
+  EXPECT_GT(view[4 * 99999], 299000.f);              // ... to near its last: evenly spread
+  EXPECT_EQ(decimate_for_view(flash, body, 2000000).size(), 4u * 301000) << "below the budget everything is kept";
+}
+
+// A server on a free port with one job, two users (anna operator, ben viewer) and a recording publisher.
+class CellViewHttp : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    deflash_bus_JobRequest request{};
+    dds::copy_bounded(request.job_id, "J-1", "job_id");
+    dds::copy_bounded(request.part_number, "P-81", "part");
+    request.kind = deflash_bus_JOB_KIND_FLASH;
+    state.add(request);
+    users = std::make_unique<Users>(std::vector<User>{{"anna", Role::operator_, hash_password("anna-pw", 1000)},
+                                                      {"ben", Role::viewer, hash_password("ben-pw", 1000)}});
+    ServerOptions options;
+    options.port = 0;
+    options.max_body_bytes = 4096;
+    server = std::make_unique<ViewServer>(
+        state, *users,
+        [this](const std::string& job, bool release, const std::string& login, const std::string& reason) {
+          std::lock_guard lock(mutex);
+          published.push_back(job + (release ? " release " : " abort ") + login + " " + reason);
+        },
+        options);
+    port = server->bind();
+    thread = std::thread([this] { server->run(); });
+  }
+  void TearDown() override {
+    server->stop();
+    thread.join();
+  }
+  std::string login(const std::string& who, const std::string& password, int expected = 200) {
+    const HttpReply r = request(port, "POST", "/api/login", json{{"login", who}, {"password", password}}.dump());
+    EXPECT_EQ(r.status, expected) << r.body;
+    return session_cookie(r);
+  }
+  std::vector<std::string> publications() {
+    std::lock_guard lock(mutex);
+    return published;
+  }
+
+  CellState state;
+  std::unique_ptr<Users> users;
+  std::unique_ptr<ViewServer> server;
+  std::thread thread;
+  int port = 0;
+  std::mutex mutex;
+  std::vector<std::string> published;
+};
+
+TEST_F(CellViewHttp, PagesJobsAndTheirStatuses) {
+  HttpReply page = request(port, "GET", "/");
+  EXPECT_EQ(page.status, 200);
+  EXPECT_NE(page.body.find("<script src=\"/app.js\""), std::string::npos);
+  EXPECT_NE(page.header("Content-Security-Policy").find("default-src 'self'"), std::string::npos);
+  EXPECT_EQ(request(port, "GET", "/app.js").status, 200);
+  EXPECT_EQ(request(port, "GET", "/jobs/J-1").status, 200);
+  EXPECT_EQ(request(port, "GET", "/jobs/J-404").status, 404);
+  const HttpReply unknown = request(port, "GET", "/api/jobs/J-404");
+  EXPECT_EQ(unknown.status, 404);
+  EXPECT_NE(unknown.body.find("no job 'J-404'"), std::string::npos);
+  EXPECT_EQ(request(port, "GET", "/api/jobs/J-1/heightmap.png").status, 404) << "no result yet";
+  const json jobs = json::parse(request(port, "GET", "/api/jobs").body);
+  ASSERT_EQ(jobs.size(), 1u);
+  EXPECT_EQ(jobs[0]["part"], "P-81");
+  EXPECT_EQ(jobs[0]["state"], "submitted");
+  EXPECT_EQ(request(port, "GET", "/nothing-here").status, 404);
+}
+
+TEST_F(CellViewHttp, OnlyOperatorsReleaseAndAbortAndBadLoginsAreRefused) {
+  EXPECT_EQ(request(port, "POST", "/api/jobs/J-1/release").status, 401) << "a local viewer without login";
+  login("anna", "wrong", 401);
+  login("nobody", "anna-pw", 401);
+  EXPECT_EQ(request(port, "POST", "/api/login", "{not json").status, 400);
+  const std::string ben = "Cookie: " + login("ben", "ben-pw") + "\r\nX-Deflash-Request: 1\r\n";
+  const HttpReply viewer = request(port, "POST", "/api/jobs/J-1/release", "", ben);
+  EXPECT_EQ(viewer.status, 403);
+  EXPECT_NE(viewer.body.find("'ben' is a viewer"), std::string::npos);
+  EXPECT_TRUE(publications().empty());
+
+  const std::string cookie = "Cookie: " + login("anna", "anna-pw") + "\r\n";
+  EXPECT_EQ(request(port, "POST", "/api/jobs/J-1/release", "", cookie).status, 403) << "no X-Deflash-Request header";
+  EXPECT_EQ(request(port, "POST", "/api/jobs/J-404/release", "", cookie + "X-Deflash-Request: 1\r\n").status, 404);
+  EXPECT_EQ(request(port, "POST", "/api/jobs/J-1/abort", "[1]", cookie + "X-Deflash-Request: 1\r\n").status, 400);
+  EXPECT_TRUE(publications().empty());
+  EXPECT_EQ(request(port, "POST", "/api/jobs/J-1/release", R"({"reason":"looked at it"})", cookie + "X-Deflash-Request: 1\r\n").status, 200);
+  EXPECT_EQ(request(port, "POST", "/api/jobs/J-1/abort", "", cookie + "X-Deflash-Request: 1\r\n").status, 200);
+  EXPECT_EQ(publications(), (std::vector<std::string>{"J-1 release anna looked at it", "J-1 abort anna "}));
+  const json me = json::parse(request(port, "GET", "/api/me", "", cookie).body);
+  EXPECT_EQ(me["role"], "operator");
+  EXPECT_TRUE(me["may_control"].get<bool>());
+}
+
+TEST_F(CellViewHttp, MalformedAndOversizedRequestsAreRefusedAndTheServerKeepsServing) {
+  EXPECT_EQ(send_raw(port, "GARBAGE\r\n\r\n").status, 400);
+  EXPECT_EQ(send_raw(port, "GET / HTTP/7.0\r\nHost: x\r\n\r\n").status, 400);
+  EXPECT_EQ(request(port, "GET", "/jobs/" + std::string(9000, 'a')).status, 414);
+  const HttpReply big = request(port, "POST", "/api/login", std::string(100000, 'x'));
+  EXPECT_EQ(big.status, 413);
+  const HttpReply huge_header = send_raw(port, "GET / HTTP/1.1\r\nHost: x\r\nX-Big: " + std::string(20000, 'h') + "\r\n\r\n");
+  EXPECT_EQ(huge_header.status, 400);
+  EXPECT_EQ(request(port, "GET", "/api/jobs").status, 200) << "still serving";
+}
+
+TEST_F(CellViewHttp, EventsStartWithASnapshotAndCarryEachChange) {
+  std::atomic<bool> done{false};
+  std::thread change([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    deflash_bus_JobStatus status{};
+    dds::copy_bounded(status.job_id, "J-1", "job_id");
+    status.stage = deflash_bus_STAGE_REGISTRATION;
+    status.state = deflash_bus_JOB_STATE_RUNNING;
+    status.progress = 0.5f;
+    status.updated_at_ns = 1;
+    state.add(status);
+    done = true;
+  });
+  // The stream never ends by itself: read until the change arrived (max_bytes stops the read).
+  const std::string raw = "GET /api/events HTTP/1.1\r\nHost: x\r\n\r\n";
+  HttpReply r = send_raw(port, raw, 1 << 20, 600);
+  change.join();
+  ASSERT_EQ(r.status, 200);
+  EXPECT_NE(r.header("Content-Type").find("text/event-stream"), std::string::npos);
+  const auto snapshot = r.body.find("event: snapshot");
+  const auto job = r.body.find("event: job");
+  ASSERT_NE(snapshot, std::string::npos) << r.body;
+  ASSERT_NE(job, std::string::npos) << r.body;
+  EXPECT_LT(snapshot, job);
+  EXPECT_NE(r.body.find("\"stage\":\"registration\"", job), std::string::npos);
+}
+
+}  // namespace
+}  // namespace deflash::testing
