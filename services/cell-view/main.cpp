@@ -199,6 +199,7 @@ int main(int argc, char** argv) {
     std::tie(options.address, options.port) = parse_listen(listen);
     options.cert_file = cert;
     options.key_file = key;
+    if (cert.empty() != key.empty()) throw Error("TLS needs both --tls-cert and --tls-key");
     users = std::make_unique<Users>(users_file.empty() ? std::vector<User>{} : read_users(users_file));
     settings = service::find_bus(bus_config, domain, DEFLASH_CHECKOUT_DIR);
   } catch (const std::exception& e) {
