@@ -29,16 +29,6 @@ const char* kind_name(deflash_bus_JobKind kind) {
   return "unknown";
 }
 
-const char* execution_name(deflash_bus_ExecutionState state) {
-  switch (state) {
-    case deflash_bus_EXECUTION_STATE_PROGRAM_READY: return "program ready";
-    case deflash_bus_EXECUTION_STATE_RUNNING: return "running";
-    case deflash_bus_EXECUTION_STATE_COMPLETED: return "completed";
-    case deflash_bus_EXECUTION_STATE_ABORTED: return "aborted";
-  }
-  return "unknown";
-}
-
 const char* worker_state_name(deflash_bus_WorkerState state) {
   switch (state) {
     case deflash_bus_WORKER_STATE_STARTING: return "starting";
@@ -281,7 +271,7 @@ void CellState::add(const deflash_bus_RobotProgram& r) {
 }
 
 void CellState::add(const deflash_bus_ExecutionReport& e) {
-  json execution = {{"state", execution_name(e.state)},
+  json execution = {{"state", service::execution_state_name(e.state)},
                     {"message", text(unbounded_view(e.message))},
                     {"worker_id", text(bounded_view(e.worker_id))},
                     {"updated_at_ns", e.updated_at_ns}};

@@ -180,8 +180,7 @@ std::string describe(const std::string& topic, const std::vector<std::uint8_t>& 
   }
   if (topic == deflash_bus_TOPIC_EXECUTION_REPORT) {
     const dds::Deserialized<deflash_bus_ExecutionReport> m(cdr.data(), cdr.size());
-    static const char* const states[] = {"program ready", "running", "completed", "aborted", "uploaded", "failed", "refused"};
-    const char* state = m->state < sizeof states / sizeof *states ? states[m->state] : "unknown state";
+    const char* state = service::execution_state_name(m->state);
     std::string line = std::string("execution   ") + state + " by " + std::string(dds::bounded_view(m->worker_id)) + ": " +
                        std::string(dds::unbounded_view(m->message));
     const std::string reason(dds::unbounded_view(m->reason));

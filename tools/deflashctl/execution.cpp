@@ -14,6 +14,7 @@
 #include "deflash/dds/writer.hpp"
 #include "deflash/io/file.hpp"
 #include "deflash/service/log.hpp"
+#include "deflash/service/service_main.hpp"
 
 namespace deflash::ctl {
 
@@ -21,19 +22,6 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 std::chrono::milliseconds ms(double seconds) { return std::chrono::milliseconds(static_cast<long long>(seconds * 1000)); }
-
-const char* state_name(deflash_bus_ExecutionState state) {
-  switch (state) {
-    case deflash_bus_EXECUTION_STATE_PROGRAM_READY: return "waiting";
-    case deflash_bus_EXECUTION_STATE_RUNNING: return "running";
-    case deflash_bus_EXECUTION_STATE_COMPLETED: return "finished";
-    case deflash_bus_EXECUTION_STATE_ABORTED: return "aborted";
-    case deflash_bus_EXECUTION_STATE_UPLOADED: return "uploaded";
-    case deflash_bus_EXECUTION_STATE_FAILED: return "failed";
-    case deflash_bus_EXECUTION_STATE_REFUSED: return "refused";
-  }
-  return "unknown";
-}
 
 bool final_state(deflash_bus_ExecutionState s) {
   return s == deflash_bus_EXECUTION_STATE_COMPLETED || s == deflash_bus_EXECUTION_STATE_ABORTED ||
@@ -90,7 +78,7 @@ std::optional<std::filesystem::path> write_execution(const dds::Participant& par
         // A gateway without a controller only says the program is written.
         if (m.state == deflash_bus_EXECUTION_STATE_PROGRAM_READY && message.find("no controller") != std::string::npos) continue;
         if (!result) result.emplace();
-        result->state = state_name(m.state);
+        result->state = service::execution_state_name(m.state);
         result->reason = std::string(dds::unbounded_view(m.reason));
         result->controller = std::string(dds::bounded_view(m.controller));
         result->started_ns = m.started_at_ns;

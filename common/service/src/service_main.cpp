@@ -96,6 +96,19 @@ const char* state_name(deflash_bus_JobState state) {
   return "unknown";
 }
 
+const char* execution_state_name(deflash_bus_ExecutionState state) {
+  switch (state) {
+    case deflash_bus_EXECUTION_STATE_PROGRAM_READY: return "waiting";
+    case deflash_bus_EXECUTION_STATE_UPLOADED: return "uploaded";
+    case deflash_bus_EXECUTION_STATE_RUNNING: return "running";
+    case deflash_bus_EXECUTION_STATE_COMPLETED: return "finished";
+    case deflash_bus_EXECUTION_STATE_ABORTED: return "aborted";
+    case deflash_bus_EXECUTION_STATE_FAILED: return "failed";
+    case deflash_bus_EXECUTION_STATE_REFUSED: return "refused";
+  }
+  return "unknown";
+}
+
 pipeline::PipelineOptions read_pipeline_options(pipeline::YamlSection& config) {
   const YAML::Node node = config.node("pipeline");
   pipeline::PipelineOptions options;

@@ -79,5 +79,8 @@ pipeline::PipelineOptions read_pipeline_options(pipeline::YamlSection& config);
 const char* stage_name(deflash_bus_Stage stage);
 // A job state's name: queued, running, done, failed.
 const char* state_name(deflash_bus_JobState state);
+// An execution state's name as in execution.json (deflash.execution/1): waiting, uploaded, running,
+// finished, aborted, failed, refused.
+const char* execution_state_name(deflash_bus_ExecutionState state);
 
 }  // namespace deflash::service
