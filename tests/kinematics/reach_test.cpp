@@ -96,6 +96,36 @@ TEST(Reach, AJointBeyondItsLimitIsNamed) {
   EXPECT_TRUE(check_reach(m, {s}, o).ok);
 }
 
+// A wrist that winds 300 deg along a pass (a closed outline turns the tool a full circle): started on the
+// turn nearest the reference (joint 6 at 100.5 deg) it reaches 358.5 deg, and the next pose's small step
+// would take it past +360; started a turn lower (-259.5 deg) the whole pass fits. Before, that run-out was
+// reported as a 358 deg step ("a configuration change") and the other start turn was never tried.
+TEST(Reach, AWristThatRunsOutOfTurnsStartsOnTheOtherTurn) {
+  const RobotModel m = robot_model("ur5e");
+  const Joints start = {0.3, -1.2, 1.4, -1.8, -1.57, 100.5 * kDeg};
+  ReachOptions o;
+  for (const IkSolution& s : inverse(m, forward(m, start))) {  // the configuration the motion was made in
+    double d = 0;
+    for (std::size_t j = 0; j < 6; ++j) d = std::max(d, std::abs(std::remainder(s.q[j] - start[j], 2 * kPi)));
+    if (d < 1e-9) o.allowed_configurations = 1u << s.configuration;
+  }
+  ASSERT_NE(o.allowed_configurations, 0xFFu);
+  Joints end = start;
+  end[5] = 400.5 * kDeg;
+  const ReachResult r = check_reach(m, {joint_line(m, start, end, 150)}, o);
+  ASSERT_TRUE(r.ok) << r.reason;
+  EXPECT_NEAR(r.joints[0].front()[5] / kDeg, -259.5, 1e-6);
+  EXPECT_NEAR(r.joints[0].back()[5] / kDeg, 40.5, 1e-6);
+  // Winding past both limits: refused, naming the joint and its limits.
+  Joints from = start, to = start;
+  from[5] = 0.5 * kDeg;
+  to[5] = 740.5 * kDeg;
+  const ReachResult refused = check_reach(m, {joint_line(m, from, to, 370)}, o);
+  ASSERT_FALSE(refused.ok);
+  EXPECT_EQ(refused.failed_joint, 5) << refused.reason;
+  EXPECT_NE(refused.reason.find("joint 6 would pass its limits"), std::string::npos) << refused.reason;
+}
+
 TEST(Reach, APassThroughTheWristSingularityIsRefused) {
   for (const char* name : {"ur10e", "irb4600-60-2.05"}) {
     const RobotModel m = robot_model(name);

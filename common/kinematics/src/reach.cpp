@@ -70,8 +70,16 @@ Walk walk(const RobotModel& m, const ReachSegment& segment, int configuration, c
         const double step = std::abs(q[std::size_t(j)] - previous[std::size_t(j)]);
         if (step > o.max_joint_step_deg * kDeg) {
           w.joint = j;
-          w.reason = joint_name(j) + " would turn " + deg_text(step) + " from the previous pose (more than " +
-                     format_number(o.max_joint_step_deg) + " deg): a configuration change or a singularity on the way";
+          // The small step may exist one turn further, beyond the joint's limit: a wrist that winds along a
+          // closed outline runs out of turns. Said as a limit, so that check_reach tries the other start turn.
+          const double v = s->q[std::size_t(j)], p = previous[std::size_t(j)];
+          const double nearest_turn = v + std::round((p - v) / (2 * kPi)) * 2 * kPi;
+          if (std::abs(nearest_turn - p) <= o.max_joint_step_deg * kDeg)
+            w.reason = joint_name(j) + " would pass its limits " + limit_text(m, j) + " at " + deg_text(nearest_turn) +
+                       " (inside them it would have to turn " + deg_text(step) + " back from the previous pose)";
+          else
+            w.reason = joint_name(j) + " would turn " + deg_text(step) + " from the previous pose (more than " +
+                       format_number(o.max_joint_step_deg) + " deg): a configuration change or a singularity on the way";
           return w;
         }
       }
