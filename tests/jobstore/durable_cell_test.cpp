@@ -10,6 +10,7 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <map>
@@ -299,9 +300,16 @@ TEST(DurableCell, EveryAcknowledgedJobCompletesOnceThroughKilledServicesAndAKill
   ASSERT_TRUE(all_done && missing.empty()) << "lost (or failed):" << missing << " (killed " << ::testing::PrintToString(killed) << ")\n" << cell.logs();
 
   // Exactly once: at each stage one instance reported each job DONE (the store puts a report back under its
-  // writer's id, so copies count once) and no stage failed it.
+  // writer's id, so copies count once) and no stage failed it. One exception (services/README.md, Limits): a
+  // stage result the store had not yet committed when it died (alone or with the whole cell) is computed
+  // again after the restart; the job still ends once. Such a re-run is allowed once per job, and only
+  // because this schedule kills the store or the whole cell; the two results are then the same.
+  const bool store_killed = std::find(killed.begin(), killed.end(), "the whole cell") != killed.end() ||
+                            std::find(killed.begin(), killed.end(), "job-store") != killed.end();
   const std::vector<StatusEvent> events = cell.monitor().events();
+  int recomputed = 0;
   for (const std::string& job : acknowledged) {
+    int job_reruns = 0;
     for (int stage = deflash_bus_STAGE_ACQUISITION; stage <= deflash_bus_STAGE_ROBOT_GATEWAY; ++stage) {
       std::set<std::string> finishers;
       for (const StatusEvent& e : events) {
@@ -309,10 +317,21 @@ TEST(DurableCell, EveryAcknowledgedJobCompletesOnceThroughKilledServicesAndAKill
         EXPECT_NE(e.state, deflash_bus_JOB_STATE_FAILED) << job << " stage " << stage << ": " << e.message;
         if (e.state == deflash_bus_JOB_STATE_DONE) finishers.insert(e.worker_id);
       }
-      EXPECT_EQ(finishers.size(), 1u) << job << " stage " << stage << ": " << ::testing::PrintToString(finishers);
+      EXPECT_GE(finishers.size(), 1u) << job << " stage " << stage;
+      if (finishers.size() == 2 && store_killed) {
+        ++job_reruns;
+        std::printf("[ durable  ] %s stage %d computed again after a result lost with the store: %s\n", job.c_str(),
+                    stage, ::testing::PrintToString(finishers).c_str());
+      } else {
+        EXPECT_EQ(finishers.size(), 1u) << job << " stage " << stage << ": " << ::testing::PrintToString(finishers);
+      }
     }
+    EXPECT_LE(job_reruns, 1) << job << ": more than one stage computed again";
+    recomputed += job_reruns;
     EXPECT_TRUE(fs::exists(dir.path() / "programs" / (job + ".mod"))) << job;
   }
+  std::printf("[ durable  ] %zu jobs acknowledged and done, %d stage result(s) computed again\n", acknowledged.size(),
+              recomputed);
 
   // Readable afterwards: a clean restart leaves only the store to remember the finished jobs.
   cell.stop_all();
