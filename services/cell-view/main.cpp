@@ -19,6 +19,7 @@
 #include "deflash/io/file.hpp"
 #include "deflash/service/bus_settings.hpp"
 #include "deflash/service/log.hpp"
+#include "deflash/service/messages.hpp"
 #include "deflash/service/service_main.hpp"
 #include "http_server.hpp"
 #include "users.hpp"
@@ -105,13 +106,8 @@ class BusView {
 
   void publish(const std::string& job_id, bool release, const std::string& login, const std::string& reason,
                const std::string& origin) {
-    deflash_bus_JobControl control{};
-    dds::copy_bounded(control.job_id, job_id, "job_id");
-    control.command = release ? deflash_bus_JOB_COMMAND_RELEASE : deflash_bus_JOB_COMMAND_ABORT;
-    dds::copy_bounded(control.issued_by, login, "issued_by");
-    dds::copy_bounded(control.origin, origin, "origin");
-    dds::copy_bounded(control.reason, reason, "reason");
-    control.issued_at_ns = service::now_ns();
+    const deflash_bus_JobControl control = service::job_control(
+        job_id, release ? deflash_bus_JOB_COMMAND_RELEASE : deflash_bus_JOB_COMMAND_ABORT, login, origin, reason);
     std::lock_guard lock(write_mutex_);
     control_writer_.write(control);
   }

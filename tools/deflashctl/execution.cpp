@@ -14,6 +14,7 @@
 #include "deflash/dds/writer.hpp"
 #include "deflash/io/file.hpp"
 #include "deflash/service/log.hpp"
+#include "deflash/service/messages.hpp"
 #include "deflash/service/service_main.hpp"
 
 namespace deflash::ctl {
@@ -33,16 +34,9 @@ int send_job_control(const dds::Participant& participant, const std::string& job
                      const std::string& issued_by, const std::string& reason, double timeout_s) {
   dds::Topic<deflash_bus_JobControl> topic(participant);
   dds::Writer<deflash_bus_JobControl> writer(participant, topic, dds::qos::job_requests());
-  char host[256] = "";
-  ::gethostname(host, sizeof host - 1);
-  const std::string origin = "deflashctl@" + std::string(host) + ":" + std::to_string(::getpid());
-  deflash_bus_JobControl m{};
-  dds::copy_bounded(m.job_id, job_id, "job id");
-  m.command = abort ? deflash_bus_JOB_COMMAND_ABORT : deflash_bus_JOB_COMMAND_RELEASE;
-  dds::copy_bounded(m.issued_by, issued_by, "--by");
-  dds::copy_bounded(m.origin, origin.substr(0, 95), "origin");
-  dds::copy_bounded(m.reason, reason, "--reason");
-  m.issued_at_ns = service::now_ns();
+  const std::string origin = "deflashctl@" + service::host_name() + ":" + std::to_string(::getpid());
+  const deflash_bus_JobControl m = service::job_control(
+      job_id, abort ? deflash_bus_JOB_COMMAND_ABORT : deflash_bus_JOB_COMMAND_RELEASE, issued_by, origin, reason);
   const char* what = abort ? "abort" : "release";
   if (!writer.wait_for_readers(1, ms(timeout_s))) {
     std::cerr << "deflashctl " << what << ": no robot-gateway on the bus within " << timeout_s << " s; nothing sent\n";

@@ -2,6 +2,7 @@
 
 #include "deflash/codec/draco_codec.hpp"
 #include "deflash/core/error.hpp"
+#include "deflash/service/log.hpp"
 
 namespace deflash::service {
 
@@ -276,6 +277,18 @@ void fill(deflash_bus_ReferenceModel& m, const std::string& model_id, const std:
   }
   const codec::EncodedCloud& encoded = kept.keep(encode_lossless(vertices));
   bus::fill(m.vertices, encoded, kept);
+}
+
+deflash_bus_JobControl job_control(const std::string& job_id, deflash_bus_JobCommand command,
+                                   const std::string& issued_by, const std::string& origin, const std::string& reason) {
+  deflash_bus_JobControl m{};
+  dds::copy_bounded(m.job_id, job_id, "job id");
+  m.command = command;
+  dds::copy_bounded(m.issued_by, issued_by, "issued by");
+  dds::copy_bounded(m.origin, origin.substr(0, sizeof m.origin - 1), "origin");
+  dds::copy_bounded(m.reason, reason, "reason");
+  m.issued_at_ns = now_ns();
+  return m;
 }
 
 pipeline::ReferenceData reference_data_of(const deflash_bus_ReferenceModel& m) {

@@ -63,6 +63,11 @@ pathfit::Nurbs curve_of(const pipeline::PathReport& path);
 Eigen::Vector3d vector_of(const deflash_bus_Vec3Mm& v);
 deflash_bus_Vec3Mm vec3_of(const Eigen::Vector3d& v);
 
+// A release or abort of a job, issued now by `issued_by` (a person or identity) from `origin` (the client,
+// "deflashctl@host:pid"); throws Error naming the field that does not fit.
+deflash_bus_JobControl job_control(const std::string& job_id, deflash_bus_JobCommand command,
+                                   const std::string& issued_by, const std::string& origin, const std::string& reason);
+
 // A reference model message (lossless vertices, triangles for meshes) and the model data it carries.
 void fill(deflash_bus_ReferenceModel& message, const std::string& model_id, const std::string& part_number,
           const pipeline::ReferenceData& data, dds::Borrowed& kept);
